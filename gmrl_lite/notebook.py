@@ -1,0 +1,72 @@
+"""Small helpers the notebooks share: recording values for the tests, and
+checking the `parameters` cell so that a bad value stops with a clear message.
+
+`record(name, value)` displays the value under a private MIME type.  Papermill
+keeps it in the executed notebook, and `read_records` gets it back, so the
+notebook tests assert on what a notebook actually computed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+RECORD_MIME = "application/x-gmrl-record+json"
+
+
+def record(name: str, value: Any) -> Any:
+    """Record a JSON-serialisable `value` under `name` in the notebook's output."""
+    from IPython.display import display
+
+    json.dumps(value)  # fail here, clearly, if the value cannot be stored
+    display({RECORD_MIME: {name: value}, "text/plain": f"recorded {name}"}, raw=True)
+    return value
+
+
+def read_records(notebook: str | Path | dict) -> dict[str, Any]:
+    """All values a notebook recorded, from an executed `.ipynb` (path or dict)."""
+    nb = notebook if isinstance(notebook, dict) else json.loads(Path(notebook).read_text())
+    found: dict[str, Any] = {}
+    for cell in nb.get("cells", []):
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            if RECORD_MIME in data:
+                value = data[RECORD_MIME]
+                found.update(json.loads(value) if isinstance(value, str) else value)
+    return found
+
+
+def check_number(
+    name: str,
+    value: Any,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+    integer: bool = False,
+) -> None:
+    """Raise ValueError naming `name` unless `value` is a number in the range."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"parameter {name} must be a number, got {value!r}")
+    if integer and int(value) != value:
+        raise ValueError(f"parameter {name} must be a whole number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"parameter {name} must be finite, got {value!r}")
+    too_low = low is not None and (value <= low if low_open else value < low)
+    too_high = high is not None and (value >= high if high_open else value > high)
+    if too_low or too_high:
+        lo = "-inf" if low is None else f"{low}"
+        hi = "inf" if high is None else f"{high}"
+        interval = f"{'(' if low_open or low is None else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
+        raise ValueError(f"parameter {name} must be in {interval}, got {value!r}")
+
+
+def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> None:
+    """Raise ValueError naming `name` unless `value` is one of `allowed`."""
+    allowed = list(allowed)
+    if value not in allowed:
+        raise ValueError(f"parameter {name} must be one of {allowed}, got {value!r}")
