@@ -5,6 +5,7 @@ gradients of any torch optimizer (`GradientMonitor`) are the core; the robot
 cell, the trainers, statistics, plots and widgets are built on them.
 """
 
+from gmrl_lite import envs  # noqa: F401  (registers gmrl_lite/RobotCell-v0)
 from gmrl_lite.optim import METHODS, GMAdam, GradientMonitor
 
 __version__ = "0.1.0"

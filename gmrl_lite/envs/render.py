@@ -1,0 +1,143 @@
+"""Pictures of the robot cell: text (`ansi`), an RGB drawing, and an animation.
+
+The drawing shows the two input buffers, the three stations, the output
+buffer, the two robots, the work pieces (WP1 blue, WP2 orange) and the
+delivered counters; a locked cell gets a red frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from gmrl_lite.envs.robot_cell import LOCKED_OCCUPANCIES, WP1, WP2
+
+COLORS = {WP1: "#1f77b4", WP2: "#ff7f0e"}
+_SYMBOL = {0: " . ", WP1: "WP1", WP2: "WP2"}
+
+
+def render_ansi(
+    occupancy: Sequence[int], delivered: Sequence[int], target: int, steps: int
+) -> str:
+    """The cell as three lines of text."""
+    s1, s2, s3 = (_SYMBOL[int(c)] for c in occupancy)
+    lock = "  LOCKED" if tuple(occupancy) in LOCKED_OCCUPANCIES else ""
+    return (
+        f"step {steps:4d}   WP1 {delivered[0]:3d}/{target}   WP2 {delivered[1]:3d}/{target}{lock}\n"
+        f"IN1(WP1) -> [S1 {s1}] <-> [S2 {s2}] <-> [S3 {s3}] <- IN2(WP2)\n"
+        f"SCARA        S1 --WP2--> OUT <--WP1-- S3        6-axis\n"
+    )
+
+
+def render_rgb(
+    occupancy: Sequence[int],
+    delivered: Sequence[int],
+    target: int,
+    steps: int,
+    *,
+    width: int = 480,
+    height: int = 270,
+) -> np.ndarray:
+    """The cell as an RGB image, uint8 (height, width, 3)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle, FancyBboxPatch, Rectangle
+
+    dpi = 80
+    fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.set_xlim(0, 16)
+    ax.set_ylim(0, 9)
+    ax.set_axis_off()
+    locked = tuple(int(c) for c in occupancy) in LOCKED_OCCUPANCIES
+    ax.add_patch(
+        Rectangle((4.2, 3.3), 7.6, 2.6, color="#dddddd", hatch="//", fill=False, lw=0)
+    )
+    boxes = {
+        "S1": (5, 4),
+        "S2": (7.5, 4),
+        "S3": (10, 4),
+        "IN1": (5, 7),
+        "IN2": (10, 7),
+        "OUT": (7.5, 0.8),
+    }
+    for name, (x, y) in boxes.items():
+        edge = "red" if locked and name.startswith("S") else "black"
+        ax.add_patch(
+            FancyBboxPatch(
+                (x, y), 1.0, 1.0, boxstyle="round,pad=0.1", fc="white", ec=edge, lw=2
+            )
+        )
+        ax.text(x + 0.5, y - 0.35, name, ha="center", va="top", fontsize=8)
+    for k, name in enumerate(("S1", "S2", "S3")):
+        piece = int(occupancy[k])
+        if piece:
+            x, y = boxes[name]
+            ax.add_patch(Circle((x + 0.5, y + 0.5), 0.38, color=COLORS[piece]))
+            ax.text(
+                x + 0.5,
+                y + 0.5,
+                f"{piece}",
+                ha="center",
+                va="center",
+                color="white",
+                fontsize=9,
+            )
+    for name, piece in (("IN1", WP1), ("IN2", WP2)):
+        x, y = boxes[name]
+        ax.add_patch(Circle((x + 0.5, y + 0.5), 0.3, color=COLORS[piece], alpha=0.6))
+    for x, label in ((1.3, "SCARA"), (13.2, "6-axis")):
+        ax.add_patch(Rectangle((x, 3.6), 1.4, 1.8, fc="#888888", ec="black"))
+        ax.add_patch(Circle((x + 0.7, 5.9), 0.45, fc="#555555", ec="black"))
+        ax.text(x + 0.7, 3.3, label, ha="center", va="top", fontsize=8)
+    for row, (piece, d) in enumerate(((WP1, delivered[0]), (WP2, delivered[1]))):
+        y = 2.0 - row * 0.8
+        frac = min(d / target, 1.0)
+        ax.add_patch(Rectangle((10.5, y), 4.5, 0.5, fc="white", ec="black"))
+        ax.add_patch(Rectangle((10.5, y), 4.5 * frac, 0.5, color=COLORS[piece]))
+        ax.text(
+            10.3,
+            y + 0.25,
+            f"WP{piece} {d}/{target}",
+            ha="right",
+            va="center",
+            fontsize=8,
+        )
+    title = f"step {steps}" + ("   LOCKED" if locked else "")
+    ax.text(
+        0.3,
+        8.6,
+        title,
+        ha="left",
+        va="top",
+        fontsize=10,
+        color="red" if locked else "black",
+    )
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def animate_episode(frames: Sequence[np.ndarray], fps: int = 4):
+    """An inline (IPython HTML) animation of RGB frames, e.g. from `render()`."""
+    from IPython.display import HTML
+    from matplotlib import animation
+    from matplotlib.figure import Figure
+
+    if not len(frames):
+        raise ValueError("frames must hold at least one image")
+    h, w = frames[0].shape[:2]
+    fig = Figure(figsize=(w / 80, h / 80), dpi=80)
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.set_axis_off()
+    image = ax.imshow(frames[0])
+
+    def show(k: int):
+        image.set_data(frames[k])
+        return (image,)
+
+    anim = animation.FuncAnimation(
+        fig, show, frames=len(frames), interval=1000 / fps, blit=True
+    )
+    return HTML(anim.to_jshtml(fps=fps, default_mode="once"))

@@ -1,0 +1,597 @@
+"""The two-robot manufacturing cell of the GMRL paper, as a Gymnasium env.
+
+This module is the one source of truth for the cell: its layout, its rules
+(`step_occupancy`), the precomputed tables every other module (vector env,
+PettingZoo env, controllers, optimal search) reads, and `RobotCellEnv`.
+"""
+
+from __future__ import annotations
+
+import functools
+import operator
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+# ---------------------------------------------------------------- the layout
+EMPTY, WP1, WP2 = 0, 1, 2
+PIECE_NAMES = ("empty", "WP1", "WP2")
+LOCATIONS = ("IN1", "IN2", "S1", "S2", "S3", "OUT")
+STATIONS = ("S1", "S2", "S3")
+ROBOTS = ("scara", "six_axis")
+N_ACTIONS = 10
+N_OBS = 29
+
+# (name, piece, source, destination); None = no work piece moves.
+MOVES: tuple[tuple[str, int | None, str | None, str | None], ...] = (
+    ("wait", None, None, None),
+    ("load WP1: IN1->S1", WP1, "IN1", "S1"),
+    ("WP1: S1->S2", WP1, "S1", "S2"),
+    ("WP1: S2->S3", WP1, "S2", "S3"),
+    ("unload WP1: S3->OUT", WP1, "S3", "OUT"),
+    ("load WP2: IN2->S3", WP2, "IN2", "S3"),
+    ("WP2: S3->S2", WP2, "S3", "S2"),
+    ("WP2: S2->S1", WP2, "S2", "S1"),
+    ("unload WP2: S1->OUT", WP2, "S1", "OUT"),
+    ("home", None, None, None),
+)
+# Which moves each robot reaches: the SCARA stands at IN1, the 6-axis arm at IN2;
+# both reach the three stations (the shared area) and the output buffer.
+REACH: tuple[frozenset[int], frozenset[int]] = (
+    frozenset(range(N_ACTIONS)) - {5},
+    frozenset(range(N_ACTIONS)) - {1},
+)
+# Occupancy (S1, S2, S3) <-> integer code c1 + 3 c2 + 9 c3.
+N_OCC = 27
+
+
+def encode_occupancy(cells: tuple[int, int, int]) -> int:
+    """Integer code of the occupancy (S1, S2, S3), each EMPTY, WP1 or WP2."""
+    return int(cells[0]) + 3 * int(cells[1]) + 9 * int(cells[2])
+
+
+def decode_occupancy(code: int) -> tuple[int, int, int]:
+    """(S1, S2, S3) of an occupancy code in [0, 27)."""
+    return (code % 3, (code // 3) % 3, code // 9)
+
+
+LOCKED_OCCUPANCIES = ((WP1, WP1, WP2), (WP1, WP2, WP2))
+
+
+def step_occupancy(
+    cells: tuple[int, int, int], a0: int, a1: int
+) -> tuple[tuple[int, int, int], tuple[bool, bool], tuple[int, int]]:
+    """The cell's rules for one step, on the stations only.
+
+    Both robots' moves are checked against the occupancy at the start of the
+    step.  A move is *feasible* if the robot reaches it, its source holds the
+    right piece (the input buffers never run empty) and its destination is
+    free (the output buffer always is).  If both feasible moves touch a common
+    station, the supervisory controller serves the SCARA (robot 0) and refuses
+    the 6-axis move.  Returns the next occupancy, which robots moved, and the
+    piece each robot put into the output buffer (EMPTY if none).
+    """
+    where = {"S1": 0, "S2": 1, "S3": 2}
+    state = list(cells)
+
+    def feasible(robot: int, move: int) -> bool:
+        name, piece, src, dst = MOVES[move]
+        if piece is None or move not in REACH[robot]:
+            return False
+        if src in where and cells[where[src]] != piece:
+            return False
+        return not (dst in where and cells[where[dst]] != EMPTY)
+
+    def touched(move: int) -> set[str]:
+        return {p for p in MOVES[move][2:] if p in where}
+
+    moved = [feasible(0, a0), feasible(1, a1)]
+    if moved[0] and moved[1] and touched(a0) & touched(a1):
+        moved[1] = False
+    out = [EMPTY, EMPTY]
+    for robot, move in ((0, a0), (1, a1)):
+        if not moved[robot]:
+            continue
+        _, piece, src, dst = MOVES[move]
+        if src in where:
+            state[where[src]] = EMPTY
+        if dst in where:
+            state[where[dst]] = piece
+        else:
+            out[robot] = piece
+    return (state[0], state[1], state[2]), (moved[0], moved[1]), (out[0], out[1])
+
+
+# ---------------------------------------------------------------- the tables
+@dataclass(frozen=True)
+class Rewards:
+    """The paper's reward table; every value is configurable."""
+
+    step: float = -0.1
+    locked: float = -100.0
+    truncated: float = -100.0
+    unequal: float = -30.0
+    output: float = 50.0
+    target: float = 500.0
+    unequal_fraction: float = 0.75
+
+
+@dataclass(frozen=True)
+class CellTables:
+    """Every transition of the cell, indexed by a compact integer state.
+
+    state `s = occ + 27 * (d1 + (target + 1) * d2)`, with `occ` the occupancy
+    code and `d1`, `d2` the pieces delivered towards the target; joint action
+    `a = 10 * a_scara + a_six_axis`; flat index `i = 100 * s + a`.
+    """
+
+    target: int
+    n_states: int
+    initial_state: int
+    next_state: np.ndarray  # (S * 100,) int32
+    reward: np.ndarray  # (S * 100,) float32, the team reward
+    reward_per_robot: np.ndarray  # (S * 100, 2) float32
+    delivered_by_robot: np.ndarray  # (S * 100, 2) int8, counted pieces
+    loaded: np.ndarray  # (S * 100, 2) int8, pieces loaded per type
+    surplus: np.ndarray  # (S * 100, 2) int8, pieces beyond the target, per type
+    moved: np.ndarray  # (S * 100, 2) bool, which robots' moves ran
+    obs: np.ndarray  # (S, 29) float32
+    delivered: np.ndarray  # (S, 2) int16, pieces delivered per type
+    occupancy: np.ndarray  # (S,) int8, occupancy code
+    locked: np.ndarray  # (S,) bool
+    done: np.ndarray  # (S,) bool: locked or both targets reached
+
+
+@functools.lru_cache(maxsize=16)
+def cell_tables(
+    target: int = 20, rewards: Rewards = Rewards(), shared_reward: bool = True
+) -> CellTables:
+    """Build (once per argument set) the cell's transition and reward tables."""
+    occ_next = np.zeros((N_OCC, 100), np.int64)
+    moved = np.zeros((N_OCC, 100, 2), bool)
+    out = np.zeros((N_OCC, 100, 2), np.int64)
+    load = np.zeros((N_OCC, 100, 2), np.int64)
+    for occ in range(N_OCC):
+        cells = decode_occupancy(occ)
+        for a in range(100):
+            nxt, mv, ot = step_occupancy(cells, a // 10, a % 10)
+            occ_next[occ, a] = encode_occupancy(nxt)
+            moved[occ, a] = mv
+            out[occ, a] = ot
+            for r, move in enumerate((a // 10, a % 10)):
+                if mv[r] and MOVES[move][2] in ("IN1", "IN2"):
+                    load[occ, a, MOVES[move][1] - 1] += 1
+
+    t1 = target + 1
+    n = N_OCC * t1 * t1
+    s = np.arange(n)
+    occ, d1, d2 = s % N_OCC, (s // N_OCC) % t1, s // (N_OCC * t1)
+    locked_occ = np.zeros(N_OCC, bool)
+    locked_occ[[encode_occupancy(c) for c in LOCKED_OCCUPANCIES]] = True
+    locked = locked_occ[occ]
+    done = locked | ((d1 == target) & (d2 == target))
+
+    o = out[occ]  # (S, 100, 2): piece each robot delivered
+    open1, open2 = (d1 < target)[:, None, None], (d2 < target)[:, None, None]
+    by_robot = ((o == WP1) & open1) | ((o == WP2) & open2)  # counted pieces
+    got1 = (o == WP1).any(-1) & open1[..., 0]
+    got2 = (o == WP2).any(-1) & open2[..., 0]
+    n1, n2 = d1[:, None] + got1, d2[:, None] + got2
+    on = occ_next[occ]
+    nxt = on + N_OCC * (n1 + t1 * n2)
+    goal = (n1 == target) & (n2 == target)
+    lock_next = locked_occ[on]
+    low = rewards.unequal_fraction * target
+    unequal = ~goal & (
+        (got1 & (n1 == target) & (n2 < low)) | (got2 & (n2 == target) & (n1 < low))
+    )
+    shared = (
+        rewards.locked * lock_next + rewards.unequal * unequal + rewards.target * goal
+    )
+    team = rewards.step + rewards.output * (got1.astype(float) + got2) + shared
+    if shared_reward:
+        per_robot = np.repeat(team[..., None], 2, axis=-1)
+    else:
+        per_robot = rewards.step + rewards.output * by_robot + shared[..., None]
+    surplus = np.stack(
+        [(o == WP1).any(-1) & ~open1[..., 0], (o == WP2).any(-1) & ~open2[..., 0]], -1
+    )
+
+    # A finished cell stays as it is (the vector env resets it on the next step).
+    nxt[done] = s[done, None]
+    for arr in (team, per_robot, by_robot, surplus):
+        arr[done] = 0
+    load_s = load[occ].copy()
+    moved_s = moved[occ].copy()
+    load_s[done] = 0
+    moved_s[done] = False
+
+    obs = np.zeros((n, N_OBS), np.float32)
+    obs[s, occ] = 1.0
+    obs[:, 27] = d1 / target
+    obs[:, 28] = d2 / target
+    return CellTables(
+        target=target,
+        n_states=n,
+        initial_state=0,
+        next_state=nxt.reshape(-1).astype(np.int32),
+        reward=team.reshape(-1).astype(np.float32),
+        reward_per_robot=per_robot.reshape(-1, 2).astype(np.float32),
+        delivered_by_robot=by_robot.reshape(-1, 2).astype(np.int8),
+        loaded=load_s.reshape(-1, 2).astype(np.int8),
+        surplus=surplus.reshape(-1, 2).astype(np.int8),
+        moved=moved_s.reshape(-1, 2),
+        obs=obs,
+        delivered=np.stack([d1, d2], -1).astype(np.int16),
+        occupancy=occ.astype(np.int8),
+        locked=locked,
+        done=done,
+    )
+
+
+def make_state(tables: CellTables, occupancy=(0, 0, 0), delivered=(0, 0)) -> int:
+    """The integer state of a given occupancy and delivered counts, checked."""
+    cells = tuple(int(c) for c in occupancy)
+    if len(cells) != 3 or any(c not in (EMPTY, WP1, WP2) for c in cells):
+        raise ValueError(
+            f"occupancy must be three values of 0 (empty), 1 (WP1), 2 (WP2), got {occupancy!r}"
+        )
+    d = tuple(int(x) for x in delivered)
+    if len(d) != 2 or not all(0 <= x <= tables.target for x in d):
+        raise ValueError(
+            f"delivered must be two counts in [0, {tables.target}], got {delivered!r}"
+        )
+    t1 = tables.target + 1
+    state = encode_occupancy(cells) + N_OCC * (d[0] + t1 * d[1])
+    if tables.done[state]:
+        raise ValueError(
+            f"cannot start in a finished cell (occupancy {cells}, delivered {d}): "
+            "it is locked or both targets are reached"
+        )
+    return state
+
+
+def check_joint_action(action: Any) -> tuple[int, int]:
+    """(a_scara, a_six_axis) from a joint action, or a ValueError saying why not."""
+    try:
+        a0, a1 = action
+        a0, a1 = operator.index(a0), operator.index(a1)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"action must be two integers in [0, {N_ACTIONS}) (one per robot), got {action!r}"
+        ) from None
+    if not (0 <= a0 < N_ACTIONS and 0 <= a1 < N_ACTIONS):
+        raise ValueError(
+            f"action must be two integers in [0, {N_ACTIONS}) (one per robot), got {action!r}"
+        )
+    return a0, a1
+
+
+# ---------------------------------------------------------------- the env
+class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
+    r"""The cooperative two-robot manufacturing cell of the GMRL paper.
+
+    ## Description
+
+    Two robots, a SCARA (robot 0) and a 6-axis arm (robot 1), move two kinds
+    of work piece through three handling stations into an output buffer.
+    WP1 goes IN1 -> S1 -> S2 -> S3 -> OUT; WP2 goes the opposite way,
+    IN2 -> S3 -> S2 -> S1 -> OUT, so the two streams share every station and
+    meet head-on in S2.  The task: deliver 20 WP1 and 20 WP2 in as few steps
+    as possible without locking the cell.  The paper's simulator was never
+    published; this is the project's reading of it (SPEC §3).
+
+    ```
+              IN1 (WP1)                      IN2 (WP2)
+                 |                              |
+       SCARA    [S1] <------> [S2] <------> [S3]    6-axis
+      (robot 0)   |   shared handling area    |    (robot 1)
+                  +---- WP2 --> OUT <-- WP1 --+
+    ```
+
+    ## Action Space
+
+    `MultiDiscrete([10, 10])`: one move per robot, `[a_scara, a_six_axis]`.
+
+    | Num | Move                    | SCARA | 6-axis |
+    |-----|-------------------------|-------|--------|
+    | 0   | wait                    | yes   | yes    |
+    | 1   | load WP1: IN1 -> S1     | yes   | no     |
+    | 2   | WP1: S1 -> S2           | yes   | yes    |
+    | 3   | WP1: S2 -> S3           | yes   | yes    |
+    | 4   | unload WP1: S3 -> OUT   | yes   | yes    |
+    | 5   | load WP2: IN2 -> S3     | no    | yes    |
+    | 6   | WP2: S3 -> S2           | yes   | yes    |
+    | 7   | WP2: S2 -> S1           | yes   | yes    |
+    | 8   | unload WP2: S1 -> OUT   | yes   | yes    |
+    | 9   | home (idle)             | yes   | yes    |
+
+    The route needs eight moves; the paper gives each robot ten, so two are
+    idle (wait, home).  **Reach**: each robot loads only from the input
+    buffer beside it, so neither can finish the task alone.  A move whose
+    source lacks the right piece, whose destination is taken, or which the
+    robot cannot reach is refused by the supervisory controller: nothing moves
+    (a wasted step).  **Handling time**: every move takes one step; the
+    29-number observation has no timers, so longer handling would make it
+    non-Markov.  **Conflicts**: both moves are checked against the occupancy
+    at the start of the step; if both are feasible and touch a common station,
+    the SCARA is served and the 6-axis move is refused.
+
+    ## Observation Space
+
+    `Box(0, 1, (29,), float32)`, the same for both robots.
+
+    | Num   | Observation                                              | Min | Max |
+    |-------|----------------------------------------------------------|-----|-----|
+    | 0-26  | one-hot of the occupancy code `c1 + 3 c2 + 9 c3` (S1..S3: 0 empty, 1 WP1, 2 WP2) | 0 | 1 |
+    | 27    | WP1 completion fraction (delivered / target)             | 0   | 1   |
+    | 28    | WP2 completion fraction                                  | 0   | 1   |
+
+    ## Rewards
+
+    | Event (paper's table)                                   | Default | Argument           |
+    |---------------------------------------------------------|---------|--------------------|
+    | each step                                               | -0.1    | `step_reward`      |
+    | reaching a locked state (episode terminates)            | -100    | `locked_reward`    |
+    | not done after 1000 steps (episode truncated)           | -100    | `truncated_reward` |
+    | one type reaches its target, the other below 75 %       | -30     | `unequal_reward`   |
+    | each work piece delivered towards its target            | +50     | `output_reward`    |
+    | both targets reached (episode terminates)               | +500    | `target_reward`    |
+
+    The step penalty: the paper's table says -1, its prose -0.1.  The default
+    is -0.1 because with -1 a 1000-step episode costs -1000, ten times the
+    locked penalty, so a poor policy would learn that locking the cell early
+    pays; with -0.1 a full episode of waiting costs as much as locking once.
+    Pass `step_reward=-1.0` for the table's value.  The input buffers never
+    run empty (a real cell's feeder refills them), so a piece delivered after
+    its type reached the target is surplus: it earns nothing.  Rewards are
+    shared by default (`shared_reward=True`): the cell is cooperative and
+    both robots get the team reward `reward`.  With `shared_reward=False`
+    each robot gets the step penalty, +50 for the pieces *it* delivered, and
+    the shared events (locked, unequal, target, truncated);
+    `info["reward_per_robot"]` always holds the two robots' rewards.
+
+    ## Starting State
+
+    All stations empty, nothing delivered.  There is no randomness in the
+    cell; `reset(options={"occupancy": (c1, c2, c3), "delivered": (d1, d2)})`
+    starts elsewhere (not in a finished cell).
+
+    ## Episode End
+
+    1. Termination: a locked state, where no move is possible:
+       (S1, S2, S3) = (WP1, WP1, WP2) or (WP1, WP2, WP2) - the only two.
+    2. Termination: both targets reached.
+    3. Truncation: `max_episode_steps` (1000) steps taken (reward -100 added).
+       The truncation is the env's own, because it carries a reward.
+
+    Two further states, (empty, WP1, WP2) and (WP1, WP2, empty), are traps:
+    a move is still possible, but every one leads to a locked state.
+
+    `info` after each step: `reward_per_robot` (2,), `delivered` per type (2,),
+    `delivered_by_robot` (2,), `loaded` per type (2,), `surplus` per type
+    (2,), `locked` (bool), `steps` (int).
+
+    ## Arguments
+
+    | Parameter           | Type  | Default | Description                          |
+    |---------------------|-------|---------|--------------------------------------|
+    | `target`            | int   | 20      | pieces of each type to deliver       |
+    | `max_episode_steps` | int   | 1000    | truncation                           |
+    | `shared_reward`     | bool  | True    | team reward for both robots          |
+    | `*_reward`          | float | above   | the reward table                     |
+    | `unequal_fraction`  | float | 0.75    | "below 75 % of its target"           |
+    | `render_mode`       | str   | None    | `"ansi"` or `"rgb_array"`            |
+
+    ```python
+    >>> import gymnasium as gym
+    >>> import gmrl_lite
+    >>> env = gym.make("gmrl_lite/RobotCell-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, int(obs.argmax())
+    ((29,), 0)
+    >>> obs, reward, terminated, truncated, info = env.step([1, 5])  # load both
+    >>> env.unwrapped.occupancy, round(float(reward), 2)
+    ((1, 0, 2), -0.1)
+
+    ```
+
+    ## Vectorized environment
+
+    `gym.make_vec("gmrl_lite/RobotCell-v0", num_envs=N,
+    vectorization_mode="vector_entry_point")` gives `RobotCellVectorEnv`,
+    numpy-fast, with next-step autoreset.
+
+    ## Version History
+    * v0: Initial version.
+    """
+
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        *,
+        target: int = 20,
+        max_episode_steps: int = 1000,
+        shared_reward: bool = True,
+        step_reward: float = -0.1,
+        locked_reward: float = -100.0,
+        truncated_reward: float = -100.0,
+        unequal_reward: float = -30.0,
+        output_reward: float = 50.0,
+        target_reward: float = 500.0,
+        unequal_fraction: float = 0.75,
+    ):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.tables = tables_from_kwargs(
+            target=target,
+            shared_reward=shared_reward,
+            step_reward=step_reward,
+            locked_reward=locked_reward,
+            truncated_reward=truncated_reward,
+            unequal_reward=unequal_reward,
+            output_reward=output_reward,
+            target_reward=target_reward,
+            unequal_fraction=unequal_fraction,
+        )
+        if (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, int)
+            or max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}"
+            )
+        self.max_episode_steps = max_episode_steps
+        self.truncated_reward = float(truncated_reward)
+        self.action_space = spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
+        self.observation_space = spaces.Box(0.0, 1.0, (N_OBS,), np.float32)
+        self._state = None
+
+    # -- what the cell looks like now
+    @property
+    def occupancy(self) -> tuple[int, int, int]:
+        """(S1, S2, S3): 0 empty, 1 WP1, 2 WP2."""
+        return decode_occupancy(int(self.tables.occupancy[self._state]))
+
+    @property
+    def delivered(self) -> tuple[int, int]:
+        """Pieces of WP1 and WP2 delivered towards the target."""
+        d = self.tables.delivered[self._state]
+        return int(d[0]), int(d[1])
+
+    def _info(self) -> dict[str, Any]:
+        return {
+            "reward_per_robot": self._reward_per_robot.copy(),
+            "delivered": self.tables.delivered[self._state].copy(),
+            "delivered_by_robot": self._by_robot.copy(),
+            "loaded": self._loaded.copy(),
+            "surplus": self._surplus.copy(),
+            "locked": bool(self.tables.locked[self._state]),
+            "steps": self._steps,
+        }
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"occupancy", "delivered"}
+        if unknown:
+            raise ValueError(
+                f"unknown reset options {sorted(unknown)}; allowed: occupancy, delivered"
+            )
+        self._state = make_state(
+            self.tables,
+            options.get("occupancy", (0, 0, 0)),
+            options.get("delivered", (0, 0)),
+        )
+        self._steps = 0
+        self._reward_per_robot = np.zeros(2, np.float32)
+        self._by_robot = np.zeros(2, np.int64)
+        self._loaded = np.zeros(2, np.int64)
+        occ = self.occupancy  # pieces already in the cell or delivered count as loaded
+        self._loaded += [occ.count(WP1), occ.count(WP2)]
+        self._loaded += self.tables.delivered[self._state]
+        self._surplus = np.zeros(2, np.int64)
+        return self.tables.obs[self._state].copy(), self._info()
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._state is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        a0, a1 = check_joint_action(action)
+        t = self.tables
+        if t.done[self._state]:
+            raise gym.error.ResetNeeded(
+                "the episode has ended; call reset() before step()"
+            )
+        i = 100 * self._state + 10 * a0 + a1
+        self._state = t.next_state.item(i)
+        self._steps += 1
+        reward = t.reward.item(i)
+        self._reward_per_robot = t.reward_per_robot[i].copy()
+        self._by_robot += t.delivered_by_robot[i]
+        self._loaded += t.loaded[i]
+        self._surplus += t.surplus[i]
+        terminated = bool(t.done[self._state])
+        truncated = not terminated and self._steps >= self.max_episode_steps
+        if truncated:
+            reward += self.truncated_reward
+            self._reward_per_robot += self.truncated_reward
+        return (
+            t.obs[self._state].copy(),
+            float(reward),
+            terminated,
+            truncated,
+            self._info(),
+        )
+
+    def render(self) -> str | np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode='ansi' or 'rgb_array'"
+            )
+            return None
+        from gmrl_lite.envs import render
+
+        args = (self.occupancy, self.delivered, self.tables.target, self._steps)
+        if self.render_mode == "ansi":
+            return render.render_ansi(*args)
+        return render.render_rgb(*args)
+
+
+def tables_from_kwargs(
+    *,
+    target: int = 20,
+    shared_reward: bool = True,
+    step_reward: float = -0.1,
+    locked_reward: float = -100.0,
+    truncated_reward: float = -100.0,
+    unequal_reward: float = -30.0,
+    output_reward: float = 50.0,
+    target_reward: float = 500.0,
+    unequal_fraction: float = 0.75,
+) -> CellTables:
+    """Check the cell's arguments and return its (cached) tables."""
+    if (
+        isinstance(target, bool)
+        or not isinstance(target, int)
+        or not 1 <= target <= 200
+    ):
+        raise ValueError(f"target must be an integer in [1, 200], got {target!r}")
+    values = dict(
+        step_reward=step_reward,
+        locked_reward=locked_reward,
+        truncated_reward=truncated_reward,
+        unequal_reward=unequal_reward,
+        output_reward=output_reward,
+        target_reward=target_reward,
+    )
+    for name, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+            raise ValueError(f"{name} must be a finite number, got {v!r}")
+    if (
+        not isinstance(unequal_fraction, int | float)
+        or not 0.0 <= unequal_fraction <= 1.0
+    ):
+        raise ValueError(
+            f"unequal_fraction must be in [0, 1], got {unequal_fraction!r}"
+        )
+    rewards = Rewards(
+        step=float(step_reward),
+        locked=float(locked_reward),
+        truncated=float(truncated_reward),
+        unequal=float(unequal_reward),
+        output=float(output_reward),
+        target=float(target_reward),
+        unequal_fraction=float(unequal_fraction),
+    )
+    return cell_tables(target, rewards, bool(shared_reward))

@@ -1,0 +1,180 @@
+"""Many robot cells stepped in one numpy call (Gymnasium 1.x vector env).
+
+Each step is a handful of gathers from the tables of `robot_cell`, so the
+vector env follows the single env's rules exactly and runs millions of
+cell-steps per second.  Autoreset is Gymnasium 1.x *next-step*: the step that
+returns `terminated` or `truncated` still carries the finished episode's
+counters in `infos`; on the following step that cell is reset, its action is
+ignored, and it returns reward 0 and the starting observation.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from gmrl_lite.envs.robot_cell import (
+    N_ACTIONS,
+    N_OBS,
+    RobotCellEnv,
+    decode_occupancy,
+    make_state,
+)
+
+
+class RobotCellVectorEnv(VectorEnv):
+    """`num_envs` independent robot cells; see `RobotCellEnv` for the rules.
+
+    Actions: int array `(num_envs, 2)`, `[a_scara, a_six_axis]` per cell.
+    Observations: float32 `(num_envs, 29)`.  Rewards: the team reward,
+    float32 `(num_envs,)`.  `infos` (every step, all cells, no masks):
+
+    | key                  | shape           | meaning                                 |
+    |----------------------|-----------------|-----------------------------------------|
+    | `reward_per_robot`   | (N, 2) float32  | each robot's reward this step           |
+    | `delivered`          | (N, 2) int16    | WP1, WP2 delivered towards the target   |
+    | `delivered_by_robot` | (N, 2) int64    | pieces delivered by SCARA, 6-axis       |
+    | `locked`             | (N,) bool       | the cell is in a locked state           |
+    | `steps`              | (N,) int32      | steps taken in this episode             |
+
+    Read the episode's figures on the step where `terminated | truncated`.
+    Keyword arguments are those of `RobotCellEnv` (rewards, target, ...).
+    """
+
+    metadata = {
+        "render_modes": ["ansi", "rgb_array"],
+        "render_fps": 4,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        *,
+        max_episode_steps: int = 1000,
+        **kwargs: Any,
+    ):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        # one single env checks the arguments and shares its tables
+        self._single = RobotCellEnv(
+            render_mode=render_mode, max_episode_steps=max_episode_steps, **kwargs
+        )
+        self.tables = self._single.tables
+        self.num_envs = num_envs
+        self.render_mode = render_mode
+        self.max_episode_steps = max_episode_steps
+        self.truncated_reward = np.float32(self._single.truncated_reward)
+        self.single_action_space = spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.single_observation_space = spaces.Box(0.0, 1.0, (N_OBS,), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self._start = self.tables.initial_state
+        self._state = None
+
+    def _infos(self, rpr: np.ndarray) -> dict[str, Any]:
+        t = self.tables
+        return {
+            "reward_per_robot": rpr,
+            "delivered": t.delivered[self._state],
+            "delivered_by_robot": self._by_robot.copy(),
+            "locked": t.locked[self._state],
+            "steps": self._steps.copy(),
+        }
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every cell; `options` as for `RobotCellEnv.reset`, for all cells."""
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"occupancy", "delivered"}
+        if unknown:
+            raise ValueError(
+                f"unknown reset options {sorted(unknown)}; allowed: occupancy, delivered"
+            )
+        start = make_state(
+            self.tables,
+            options.get("occupancy", (0, 0, 0)),
+            options.get("delivered", (0, 0)),
+        )
+        n = self.num_envs
+        self._state = np.full(n, start, np.int64)
+        self._steps = np.zeros(n, np.int32)
+        self._by_robot = np.zeros((n, 2), np.int64)
+        self._prev_done = np.zeros(n, bool)
+        rpr = np.zeros((n, 2), np.float32)
+        return self.tables.obs[self._state], self._infos(rpr)
+
+    def _check_actions(self, action: Any) -> np.ndarray:
+        a = np.asarray(action)
+        if a.shape != (self.num_envs, 2) or a.dtype.kind not in "iu":
+            raise ValueError(
+                f"actions must be an integer array of shape ({self.num_envs}, 2), values in "
+                f"[0, {N_ACTIONS}); got shape {a.shape}, dtype {a.dtype}"
+            )
+        if a.size and (a.min() < 0 or a.max() >= N_ACTIONS):
+            raise ValueError(
+                f"actions must be in [0, {N_ACTIONS}); got values from {a.min()} to {a.max()}"
+            )
+        return a
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        a = self._check_actions(actions)
+        t = self.tables
+        i = self._state * 100 + a[:, 0] * 10 + a[:, 1]
+        state = t.next_state[i]
+        reward = t.reward[i]
+        rpr = t.reward_per_robot[i]
+        self._by_robot += t.delivered_by_robot[i]
+        self._steps += 1
+        terminated = t.done[state]
+        truncated = self._steps >= self.max_episode_steps
+        truncated &= ~terminated
+        if truncated.any():
+            reward[truncated] += self.truncated_reward
+            rpr[truncated] += self.truncated_reward
+        done = self._prev_done
+        if done.any():  # next-step autoreset: these cells ignore their action
+            state[done] = self._start
+            reward[done] = 0.0
+            rpr[done] = 0.0
+            terminated[done] = False
+            truncated[done] = False
+            self._steps[done] = 0
+            self._by_robot[done] = 0
+        self._state = state
+        self._prev_done = terminated | truncated
+        return t.obs[state], reward, terminated, truncated, self._infos(rpr)
+
+    def render(self) -> tuple[Any, ...] | None:
+        """One frame per cell (`render_mode` "ansi" or "rgb_array")."""
+        if self.render_mode is None:
+            return None
+        from gmrl_lite.envs import render
+
+        t = self.tables
+        frames = []
+        for s, n in zip(self._state, self._steps, strict=True):
+            d = t.delivered[s]
+            args = (
+                decode_occupancy(int(t.occupancy[s])),
+                (int(d[0]), int(d[1])),
+                t.target,
+                int(n),
+            )
+            frames.append(
+                render.render_ansi(*args)
+                if self.render_mode == "ansi"
+                else render.render_rgb(*args)
+            )
+        return tuple(frames)
