@@ -28,7 +28,9 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", help="run a benchmark and print its figures")
     bench.add_argument("name", choices=_benchmarks(), help="which benchmark")
-    bench.add_argument("rest", nargs=argparse.REMAINDER, help="options of that benchmark")
+    bench.add_argument(
+        "rest", nargs=argparse.REMAINDER, help="options of that benchmark"
+    )
     args = parser.parse_args(argv)
     if args.command == "bench":
         module = importlib.import_module(f"gmrl_lite.bench.{args.name}")

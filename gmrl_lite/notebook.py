@@ -28,7 +28,11 @@ def record(name: str, value: Any) -> Any:
 
 def read_records(notebook: str | Path | dict) -> dict[str, Any]:
     """All values a notebook recorded, from an executed `.ipynb` (path or dict)."""
-    nb = notebook if isinstance(notebook, dict) else json.loads(Path(notebook).read_text())
+    nb = (
+        notebook
+        if isinstance(notebook, dict)
+        else json.loads(Path(notebook).read_text())
+    )
     found: dict[str, Any] = {}
     for cell in nb.get("cells", []):
         for out in cell.get("outputs", []):

@@ -1,11 +1,658 @@
-"""Placeholder while the GM core is written (replaced before the first commit)."""
+"""Gradient-monitoring optimizers: `GMAdam`, and `GradientMonitor`, which
+masks the gradients of any torch optimizer.
+
+Both keep the state of each param group's parameters in a few *flat*
+buffers (one per dtype/device/step count), so a masked step over a whole
+network is a fixed handful of tensor operations instead of a Python loop
+over layers; the per-parameter entries of `optimizer.state` are views into
+those buffers, so `state_dict()` looks like torch's Adam plus `mask` and
+`momentum` entries.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable
+from typing import Any
+
+import torch
+from torch import Tensor
+from torch.optim import Optimizer
+
+from gmrl_lite import schedule
+from gmrl_lite.masks import (
+    DECISIONS,
+    decision_matrix,
+    heaviside_mask,
+    segment_threshold,
+)
 
 METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
+PLACEMENTS = ("update", "grad")
+ADAM_KWARGS = {
+    "betas": (0.9, 0.999),
+    "eps": 1e-8,
+    "weight_decay": 0.0,
+    "amsgrad": False,
+    "maximize": False,
+}
+MOMENTUM_METHODS = ("m-wgm", "am-wgm")
+SCHEDULED_METHODS = ("f-wgm", "u-wgm")
 
 
-class GMAdam:  # pragma: no cover - placeholder
-    pass
+def _fail(name: str, allowed: str, value: Any) -> None:
+    raise ValueError(f"{name} must be {allowed}, got {value!r}")
 
 
-class GradientMonitor:  # pragma: no cover - placeholder
-    pass
+def _validate_gm(group: dict) -> None:
+    """Check every gradient-monitoring hyperparameter of a param group."""
+    method = group["method"]
+    if method not in METHODS:
+        _fail("method", f"one of {METHODS}", method)
+    lam = group["lam"]
+    if (
+        isinstance(lam, bool)
+        or not isinstance(lam, int | float)
+        or not lam >= 0
+        or lam == float("inf")
+    ):
+        _fail("lam", "a finite number >= 0", lam)
+    if method == "am-wgm" and lam > 1:
+        _fail("lam", "in [0, 1] for am-wgm (it is clamped there)", lam)
+    zeta = group["zeta"]
+    if isinstance(zeta, bool) or not isinstance(zeta, int | float) or not 0 <= zeta < 1:
+        _fail("zeta", "a number in [0, 1)", zeta)
+    alpha = group["alpha"]
+    if (
+        isinstance(alpha, bool)
+        or not isinstance(alpha, int | float)
+        or not 0 <= alpha <= 1
+    ):
+        _fail("alpha", "a number in [0, 1]", alpha)
+    start = group["eta_start"]
+    if start != "first_success" and (
+        isinstance(start, bool) or not isinstance(start, int) or start < 0
+    ):
+        _fail("eta_start", "an integer >= 0 or 'first_success'", start)
+    repeat = group["eta_repeat"]
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        _fail("eta_repeat", "an integer >= 1", repeat)
+    init = group["mask_init"]
+    if (
+        isinstance(init, bool)
+        or not isinstance(init, int | float)
+        or not 0 <= init <= 1
+    ):
+        _fail("mask_init", "a number in [0, 1]", init)
+    if group["placement"] not in PLACEMENTS:
+        _fail("placement", f"one of {PLACEMENTS}", group["placement"])
+    if group["decision"] not in DECISIONS:
+        _fail("decision", f"one of {DECISIONS}", group["decision"])
+    thr = group["threshold"]
+    if thr != "mean" and (
+        isinstance(thr, bool) or not isinstance(thr, int | float) or not 0 <= thr <= 100
+    ):
+        _fail("threshold", "'mean' or a percentile in [0, 100]", thr)
+    if group["rule"] not in schedule.RULES:
+        _fail("rule", f"one of {schedule.RULES}", group["rule"])
+
+
+def _validate_adam(group: dict) -> None:
+    lr = float(group["lr"])
+    if not 0.0 <= lr:
+        _fail("lr", "a number >= 0", group["lr"])
+    betas = group["betas"]
+    if not (
+        isinstance(betas, tuple | list)
+        and len(betas) == 2
+        and all(0 <= b < 1 for b in betas)
+    ):
+        _fail("betas", "a pair of numbers in [0, 1)", betas)
+    if not group["eps"] >= 0:
+        _fail("eps", "a number >= 0", group["eps"])
+    if not group["weight_decay"] >= 0:
+        _fail("weight_decay", "a number >= 0", group["weight_decay"])
+
+
+class _Bucket:
+    """Parameters of one group sharing dtype, device and step count, with
+    their optimizer state in flat buffers (state[p][key] are views)."""
+
+    def __init__(
+        self, params: list[Tensor], state: dict, keys: dict[str, float]
+    ) -> None:
+        self.params = params
+        self.sizes = [p.numel() for p in params]
+        p0 = params[0]
+        n = sum(self.sizes)
+        self.lengths = torch.tensor(self.sizes, device=p0.device)
+        self.segment_ids = torch.repeat_interleave(
+            torch.arange(len(params), device=p0.device), self.lengths, output_size=n
+        )
+        self.flat: dict[str, Tensor] = {}
+        for key, fill in keys.items():
+            parts = [
+                state[p][key].reshape(-1)
+                if key in state[p]
+                else torch.full((p.numel(),), fill, dtype=p.dtype, device=p.device)
+                for p in params
+            ]
+            flat = torch.cat(parts) if len(parts) > 1 else parts[0].clone()
+            self.flat[key] = flat
+            for p, view in zip(params, self.views(flat), strict=True):
+                state[p][key] = view
+        self.step = state[p0].get("step", 0)
+        for p in params:
+            state[p]["step"] = self.step
+        self.work = torch.empty(n, dtype=p0.dtype, device=p0.device)  # the step
+        self.work_views = self.views(self.work)
+        self.mask_views = self.views(self.flat["mask"]) if "mask" in self.flat else None
+        self.signal_abs = torch.zeros(len(params), dtype=p0.dtype, device=p0.device)
+        self.step_abs: Tensor | None = None
+
+    def views(self, flat: Tensor) -> list[Tensor]:
+        return [
+            v.view_as(p)
+            for v, p in zip(flat.split(self.sizes), self.params, strict=True)
+        ]
+
+    def gather(self, tensors: list[Tensor]) -> Tensor:
+        if len(tensors) == 1:
+            return tensors[0].reshape(-1)
+        return torch.cat([t.reshape(-1) for t in tensors])
+
+    def segment_sum(self, x: Tensor) -> Tensor:
+        if len(self.sizes) == 1:
+            return x.sum().reshape(1)
+        return torch.segment_reduce(x, "sum", lengths=self.lengths)
+
+
+class _GMBase(Optimizer):
+    """What GMAdam and GradientMonitor share: param groups with GM
+    hyperparameters and a schedule, flat buckets, masks and measurements."""
+
+    _state_keys: dict[str, float] = {}
+
+    def __init__(self, params: Iterable, defaults: dict) -> None:
+        self._buckets: dict[int, tuple[tuple, list[_Bucket]]] = {}
+        super().__init__(params, defaults)
+
+    # -- param groups -------------------------------------------------------
+    def add_param_group(self, param_group: dict) -> None:
+        super().add_param_group(param_group)
+        group = self.param_groups[-1]
+        self._validate(group)
+        for p in group["params"]:
+            if p.is_complex():
+                raise ValueError(
+                    "params must be real tensors; complex parameters are not supported"
+                )
+        group.setdefault("gm_state", schedule.new_state(group["eta_start"]))
+        self._buckets.clear()
+
+    def _validate(self, group: dict) -> None:
+        _validate_gm(group)
+
+    def _keys(self, group: dict) -> dict[str, float]:
+        keys = dict(self._state_keys)
+        if group["method"] != "wogm":
+            keys["mask"] = 1.0
+        if group["method"] in MOMENTUM_METHODS:
+            keys["momentum"] = float(group["mask_init"])
+        return keys
+
+    def state_dict(self) -> dict[str, Any]:
+        sd = super().state_dict()
+        for g in sd["param_groups"]:
+            g["gm_state"] = copy.deepcopy(g["gm_state"])
+        return sd
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        super().__setstate__(state)
+        self._buckets = {}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        super().load_state_dict(state_dict)
+        for group in self.param_groups:
+            self._validate(group)
+        self._buckets.clear()
+
+    # -- the iteration-level schedule --------------------------------------
+    def end_iteration(
+        self, mean_reward: float | None = None, success: bool = False, steps: float = 1
+    ) -> None:
+        """Tell the optimizer that a training iteration (an episode, a rollout)
+        ended: its mean reward per step, whether it succeeded, and (optional)
+        how many steps it had, which weights its reward in AM-WGM's window."""
+        if mean_reward is not None and not float("-inf") < float(mean_reward) < float(
+            "inf"
+        ):
+            _fail("mean_reward", "a finite number or None", mean_reward)
+        if not steps > 0:
+            _fail("steps", "a number > 0", steps)
+        for group in self.param_groups:
+            schedule.end_iteration(group, mean_reward, bool(success), float(steps))
+
+    # -- buckets --------------------------------------------------------------
+    def _group_buckets(self, index: int, group: dict) -> list[_Bucket]:
+        live = [p for p in group["params"] if p.grad is not None]
+        key = tuple(id(p) for p in live)
+        cached = self._buckets.get(index)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        for p in live:
+            if p.grad.is_sparse:
+                raise ValueError(
+                    f"{type(self).__name__} does not support sparse gradients"
+                )
+        split: dict[tuple, list[Tensor]] = {}
+        for p in live:
+            split.setdefault(
+                (p.device, p.dtype, self.state[p].get("step", 0)), []
+            ).append(p)
+        keys = self._keys(group)
+        buckets = [_Bucket(ps, self.state, keys) for ps in split.values()]
+        self._buckets[index] = (key, buckets)
+        return buckets
+
+    def _mask(
+        self, group: dict, b: _Bucket, signal: Tensor | None, weights: Tensor | None
+    ) -> Tensor | None:
+        """Update the bucket's mask (and momentum) from `signal`, and return the
+        effective mask to multiply the signal with (None: no masking)."""
+        method = group["method"]
+        if method == "wogm":
+            return None
+        st = group["gm_state"]
+        if method in SCHEDULED_METHODS and not st["mask_due"]:
+            return b.flat["mask"] if st["recomputations"] else None
+        d = decision_matrix(signal, weights, group["decision"])
+        mu = segment_threshold(d, b.lengths, group["threshold"])
+        ids = b.segment_ids if len(b.sizes) > 1 else None
+        mask = heaviside_mask(d, mu, group["lam"], ids, out=b.flat["mask"])
+        if method in SCHEDULED_METHODS:
+            return mask
+        momentum = b.flat["momentum"]
+        momentum.lerp_(mask, 1.0 - group["zeta"])  # ζ·M_ζ + (1−ζ)·M, exact at 0 and 1
+        return momentum
+
+    def _begin_group(self, group: dict) -> bool:
+        """Before a group's step: U-WGM halves λ at each recomputation after the first."""
+        st = group["gm_state"]
+        due = group["method"] in SCHEDULED_METHODS and st["mask_due"]
+        if due and group["method"] == "u-wgm" and st["recomputations"] >= 1:
+            group["lam"] = group["lam"] / 2
+        return due
+
+    def _end_group(self, group: dict, due: bool) -> None:
+        if due:
+            group["gm_state"]["mask_due"] = False
+            group["gm_state"]["recomputations"] += 1
+
+    # -- measurements ----------------------------------------------------------
+    def _layer_names(self) -> dict[Tensor, str]:
+        names = {}
+        for gi, group in enumerate(self.param_groups):
+            given = group.get("param_names")
+            for pi, p in enumerate(group["params"]):
+                names[p] = given[pi] if given else f"group{gi}.param{pi}"
+        return names
+
+    def update_abs_sum(self) -> Tensor:
+        """Σ|M_ζ ∘ u| of the last step, one entry per layer that stepped, in
+        `measurements()["layers"]` order; cheap enough to call at every step."""
+        parts = [
+            b.signal_abs for _, (_, bs) in sorted(self._buckets.items()) for b in bs
+        ]
+        return torch.cat(parts) if parts else torch.zeros(0)
+
+    def measurements(self) -> dict[str, Any]:
+        """SPEC §1.7 after the last step, as plain numbers.
+
+        Per layer: `update_abs_sum` Σ|M_ζ∘u| (the masked Adam direction, or the
+        masked gradient for placement="grad": the paper's "gradients
+        propagating"), `step_abs_sum` Σ|Δw| (that times lr; None for
+        GradientMonitor), `active_mask` (share of entries with M = 1),
+        `active_momentum` (share with M_ζ ≥ 0.5; equals active_mask without a
+        momentum matrix), `mean_momentum` (mean of M_ζ: the share of the update
+        let through), `active_neurons`/`neurons` (rows with any M = 1).
+        Also λ, η and the number of mask recomputations of each group.
+        """
+        names = self._layer_names()
+        layers = []
+        total = 0.0
+        for index, (_, buckets) in sorted(self._buckets.items()):
+            group = self.param_groups[index]
+            for b in buckets:
+                signal = b.signal_abs.tolist()
+                steps = (
+                    b.step_abs.tolist()
+                    if b.step_abs is not None
+                    else [None] * len(b.params)
+                )
+                for i, p in enumerate(b.params):
+                    st = self.state[p]
+                    mask = st.get("mask")
+                    momentum = st.get("momentum")
+                    active = float(mask.mean()) if mask is not None else 1.0
+                    rows = (
+                        mask.reshape(mask.shape[0], -1)
+                        if mask is not None and mask.dim() > 1
+                        else None
+                    )
+                    n_rows = p.shape[0] if p.dim() > 0 else 1
+                    if mask is None:
+                        neurons = n_rows
+                    elif rows is not None:
+                        neurons = int((rows > 0).any(dim=1).sum())
+                    else:
+                        neurons = (
+                            int((mask.reshape(-1) > 0).sum())
+                            if p.dim() > 0
+                            else int(mask.item() > 0)
+                        )
+                    layers.append(
+                        {
+                            "name": names[p],
+                            "numel": p.numel(),
+                            "update_abs_sum": signal[i],
+                            "step_abs_sum": steps[i],
+                            "active_mask": active,
+                            "active_momentum": float(
+                                (momentum >= 0.5).to(p.dtype).mean()
+                            )
+                            if momentum is not None
+                            else active,
+                            "mean_momentum": float(momentum.mean())
+                            if momentum is not None
+                            else active,
+                            "active_neurons": neurons,
+                            "neurons": n_rows,
+                            "lam": float(group["lam"]),
+                        }
+                    )
+                    total += signal[i]
+        groups = [
+            {
+                "lam": float(g["lam"]),
+                "eta": g["gm_state"]["eta"],
+                "eta_start": g["gm_state"]["start"],
+                "recomputations": g["gm_state"]["recomputations"],
+                "lam_updates": g["gm_state"]["lam_updates"],
+            }
+            for g in self.param_groups
+        ]
+        return {
+            "lam": groups[0]["lam"],
+            "eta": groups[0]["eta"],
+            "update_abs_sum": total,
+            "groups": groups,
+            "layers": layers,
+        }
+
+
+class GMAdam(_GMBase):
+    r"""Adam with gradient monitoring (GM): WOGM, F-WGM, U-WGM, M-WGM, AM-WGM.
+
+    For each parameter tensor ("layer") W with gradient g, at step t
+    (SPEC §1; the paper's eq. 3–5 and Algorithms 1–2):
+
+    .. math::
+        \begin{aligned}
+        & m_t = \beta_1 m_{t-1} + (1-\beta_1) g_t,\quad
+          v_t = \beta_2 v_{t-1} + (1-\beta_2) g_t^2
+          \qquad\text{(raw, unmasked } g\text{)} \\
+        & u_t = \hat m_t / (\sqrt{\hat v_t} + \epsilon) \\
+        & D_t = |u_t / W_t| \;\;(\text{or } |W_t/u_t|,\ |u_t \circ W_t|),\quad
+          \mu_t = \operatorname{mean}(D_t) \;(\text{or a percentile}) \\
+        & M = H(D_t - \lambda \mu_t),\quad H(x) = 1 \text{ for } x \ge 0 \text{ else } 0 \\
+        & \text{F-WGM, U-WGM: } M \text{ recomputed at } \eta = \eta_{start} + k\,\eta_{repeat},
+          \text{ held in between, none before } \eta_{start};
+          \text{ U-WGM: } \lambda \leftarrow \lambda/2 \text{ at each recomputation after the first} \\
+        & \text{M-WGM, AM-WGM: } M \text{ every step},\quad
+          M_\zeta \leftarrow \zeta M_\zeta + (1-\zeta) M,\quad M_\zeta(0) = \text{mask\_init} \\
+        & \text{AM-WGM: at } \eta \ge \eta_{start},\ (\eta-\eta_{start}) \bmod \eta_{repeat} = 0:
+          \lambda \leftarrow \operatorname{clamp}(\lambda \mp \alpha, 0, 1) \text{ (see schedule.adapt\_lambda)} \\
+        & W_{t} = W_{t-1} - \text{lr}\,(M_{\text{eff}} \circ u_t),\qquad
+          M_{\text{eff}} = M \text{ (F/U)},\ M_\zeta \text{ (M/AM)},\ 1 \text{ (WOGM)}
+        \end{aligned}
+
+    With ``placement="grad"`` the mask is computed from and applied to g
+    instead (D = |g/W|, ...), and Adam then steps on the masked gradient;
+    note that a zeroed gradient does not freeze a weight under Adam, since
+    its moments keep moving it.
+
+    The step is written exactly as ``torch.optim.Adam`` writes it, so with
+    λ = 0 (M = 1) and ``mask_init=1`` every method is bit for bit Adam.  D is
+    computed from m_t/(√v̂_t + ε), which is u_t times the positive bias
+    correction (1 − β₁ᵗ); the mean or a percentile threshold does not see a
+    common positive factor, so the mask is that of the formula above.
+
+    η, the iteration count, advances only through :meth:`end_iteration`,
+    which the trainer calls at the end of each episode or rollout.
+
+    Args:
+        params: parameters, named parameters, or param-group dicts.
+        lr: learning rate (the paper: 1e-3 WOGM, 2e-3 GM on the robot cell).
+        method: one of ``"wogm"``, ``"f-wgm"``, ``"u-wgm"``, ``"m-wgm"``, ``"am-wgm"``.
+        lam: λ ≥ 0, the learning factor scaling the threshold (0.5 in the paper).
+        zeta: ζ in [0, 1), the masking momentum (0.999 robot cell).
+        alpha: α in [0, 1], AM-WGM's change of λ (0.001 robot cell).
+        eta_start: first schedule point (an iteration count) or ``"first_success"``.
+        eta_repeat: iterations between schedule points, ≥ 1.
+        mask_init: initial value of M_ζ, in [0, 1] (1 MuJoCo, 0 Atari).
+        placement: ``"update"`` (mask Adam's u, the paper) or ``"grad"`` (mask g).
+        decision: ``"u/w"``, ``"w/u"`` or ``"u*w"``.
+        threshold: ``"mean"`` or a percentile in [0, 100].
+        rule: AM-WGM rule, ``"improvement"`` (default: sign-safe) or ``"paper"``.
+        **adam_kwargs: ``betas``, ``eps``, ``weight_decay`` (L2, as Adam),
+            ``amsgrad``, ``maximize``.
+    """
+
+    def __init__(
+        self,
+        params: Iterable,
+        lr: float = 1e-3,
+        method: str = "m-wgm",
+        lam: float = 0.5,
+        zeta: float = 0.999,
+        alpha: float = 0.001,
+        eta_start: int | str = 0,
+        eta_repeat: int = 1,
+        mask_init: float = 1.0,
+        placement: str = "update",
+        decision: str = "u/w",
+        threshold: str | float = "mean",
+        rule: str = "improvement",
+        **adam_kwargs: Any,
+    ) -> None:
+        unknown = sorted(set(adam_kwargs) - set(ADAM_KWARGS))
+        if unknown:
+            raise ValueError(
+                f"unknown argument {unknown[0]!r}: GMAdam takes, besides its GM "
+                f"arguments, the Adam arguments {sorted(ADAM_KWARGS)}"
+            )
+        if isinstance(lr, Tensor):
+            lr = float(lr)
+        defaults = dict(
+            lr=lr,
+            method=method,
+            lam=lam,
+            zeta=zeta,
+            alpha=alpha,
+            eta_start=eta_start,
+            eta_repeat=eta_repeat,
+            mask_init=mask_init,
+            placement=placement,
+            decision=decision,
+            threshold=threshold,
+            rule=rule,
+            **{**ADAM_KWARGS, **adam_kwargs},
+        )
+        if isinstance(defaults["betas"], list):
+            defaults["betas"] = tuple(defaults["betas"])
+        super().__init__(params, defaults)
+
+    def _validate(self, group: dict) -> None:
+        _validate_gm(group)
+        _validate_adam(group)
+
+    def _keys(self, group: dict) -> dict[str, float]:
+        keys = {"exp_avg": 0.0, "exp_avg_sq": 0.0}
+        if group["amsgrad"]:
+            keys["max_exp_avg_sq"] = 0.0
+        return {**keys, **super()._keys(group)}
+
+    @torch.no_grad()
+    def step(self, closure=None):  # noqa: ANN001 - torch's signature
+        """One masked Adam step over every parameter that has a gradient."""
+        loss = None
+        if closure is not None:
+            with torch.enable_grad():
+                loss = closure()
+        for index, group in enumerate(self.param_groups):
+            due = self._begin_group(group)
+            for b in self._group_buckets(index, group):
+                self._step_bucket(group, b)
+            self._end_group(group, due)
+        return loss
+
+    def _step_bucket(self, group: dict, b: _Bucket) -> None:
+        beta1, beta2 = group["betas"]
+        lr = float(group["lr"])
+        g = b.gather([p.grad for p in b.params])
+        if group["maximize"]:
+            g = -g
+        w = (
+            b.gather(b.params)
+            if group["method"] != "wogm" or group["weight_decay"]
+            else None
+        )
+        if group["weight_decay"]:
+            g = g.add(w, alpha=group["weight_decay"])
+        grad_mask = None
+        if group["placement"] == "grad":
+            grad_mask = self._mask(group, b, g, w)
+            if grad_mask is not None:
+                g = g.mul(grad_mask)
+            b.signal_abs = b.segment_sum(g.abs())
+
+        b.step += 1
+        for p in b.params:
+            self.state[p]["step"] = b.step
+        exp_avg, exp_avg_sq = b.flat["exp_avg"], b.flat["exp_avg_sq"]
+        exp_avg.lerp_(g, 1 - beta1)
+        exp_avg_sq.mul_(beta2).addcmul_(g, g, value=1 - beta2)
+        bias_correction1 = 1 - beta1**b.step
+        bias_correction2 = 1 - beta2**b.step
+        step_size = lr / bias_correction1
+        if group["amsgrad"]:
+            torch.maximum(
+                b.flat["max_exp_avg_sq"], exp_avg_sq, out=b.flat["max_exp_avg_sq"]
+            )
+            exp_avg_sq = b.flat["max_exp_avg_sq"]
+        denom = (exp_avg_sq.sqrt() / bias_correction2**0.5).add_(group["eps"])
+
+        upd = torch.mul(
+            exp_avg, -step_size, out=b.work
+        )  # as Adam: (-lr/bc1 · m) / denom
+        if group["placement"] == "update":
+            effective = None
+            method = group["method"]
+            if method != "wogm":
+                fresh = method in MOMENTUM_METHODS or group["gm_state"]["mask_due"]
+                direction = (
+                    torch.div(exp_avg, denom) if fresh else None
+                )  # u · (1 − β₁ᵗ)
+                effective = self._mask(group, b, direction, w)
+            if effective is not None:
+                upd.mul_(effective)
+            upd.div_(denom)
+            if lr > 0:
+                b.step_abs = b.segment_sum(upd.abs())
+                b.signal_abs = b.step_abs / lr
+            else:
+                u = torch.div(exp_avg, denom).div_(bias_correction1)
+                b.signal_abs = b.segment_sum(
+                    (u.mul_(effective) if effective is not None else u).abs_()
+                )
+                b.step_abs = torch.zeros_like(b.signal_abs)
+        else:
+            upd.div_(denom)
+            b.step_abs = b.segment_sum(upd.abs())
+        torch._foreach_add_(b.params, b.work_views)
+
+
+class GradientMonitor(_GMBase):
+    """Gradient monitoring for any torch optimizer: masks `.grad` in place.
+
+    Call :meth:`step` after ``loss.backward()`` and before the optimizer's
+    own ``step()``; call :meth:`end_iteration` at the end of each episode or
+    rollout.  The mask is computed from the gradient (D = |g/W| by default)
+    with the same schedules as GMAdam (``placement="grad"``).  The monitor
+    changes no weight itself; with a momentum optimizer (Adam, SGD with
+    momentum) a masked-out weight still moves with its moments.
+
+    Example:
+        >>> import torch
+        >>> from gmrl_lite import GradientMonitor
+        >>> net = torch.nn.Linear(4, 3)
+        >>> opt = torch.optim.SGD(net.parameters(), lr=0.1)
+        >>> monitor = GradientMonitor(net.parameters(), method="m-wgm", lam=0.5, zeta=0.9)
+        >>> net(torch.randn(8, 4)).pow(2).mean().backward()
+        >>> monitor.step(); opt.step()
+        >>> 0.0 <= monitor.measurements()["layers"][0]["active_mask"] <= 1.0
+        True
+    """
+
+    def __init__(
+        self,
+        params: Iterable,
+        method: str = "m-wgm",
+        lam: float = 0.5,
+        zeta: float = 0.999,
+        alpha: float = 0.001,
+        eta_start: int | str = 0,
+        eta_repeat: int = 1,
+        mask_init: float = 1.0,
+        decision: str = "u/w",
+        threshold: str | float = "mean",
+        rule: str = "improvement",
+    ) -> None:
+        defaults = dict(
+            lr=0.0,  # unused; lets torch's lr schedulers attach without error
+            method=method,
+            lam=lam,
+            zeta=zeta,
+            alpha=alpha,
+            eta_start=eta_start,
+            eta_repeat=eta_repeat,
+            mask_init=mask_init,
+            placement="grad",
+            decision=decision,
+            threshold=threshold,
+            rule=rule,
+        )
+        super().__init__(params, defaults)
+
+    @torch.no_grad()
+    def step(self, closure=None):  # noqa: ANN001 - torch's signature
+        """Mask the gradients of every parameter that has one."""
+        loss = None
+        if closure is not None:
+            with torch.enable_grad():
+                loss = closure()
+        for index, group in enumerate(self.param_groups):
+            due = self._begin_group(group)
+            for b in self._group_buckets(index, group):
+                grads = [p.grad for p in b.params]
+                g = b.gather(grads)
+                effective = self._mask(group, b, g, b.gather(b.params))
+                if effective is not None:
+                    torch.mul(g, effective, out=b.work)
+                    torch._foreach_copy_(grads, b.work_views)
+                    b.signal_abs = b.segment_sum(b.work.abs())
+                else:
+                    b.signal_abs = b.segment_sum(g.abs())
+            self._end_group(group, due)
+        return loss

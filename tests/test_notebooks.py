@@ -62,17 +62,21 @@ def test_notebook_is_stripped_and_parameterised(nb: Path):
     with_outputs = [
         i for i, c in enumerate(cells) if c["cell_type"] == "code" and c.get("outputs")
     ]
-    assert not with_outputs, f"{nb.name}: cells {with_outputs} carry outputs; strip them"
-    counts = [
-        c.get("execution_count") for c in cells if c["cell_type"] == "code"
-    ]
+    assert not with_outputs, (
+        f"{nb.name}: cells {with_outputs} carry outputs; strip them"
+    )
+    counts = [c.get("execution_count") for c in cells if c["cell_type"] == "code"]
     assert all(n is None for n in counts), f"{nb.name}: execution counts are committed"
     tagged = [
-        i for i, c in enumerate(cells) if "parameters" in c.get("metadata", {}).get("tags", [])
+        i
+        for i, c in enumerate(cells)
+        if "parameters" in c.get("metadata", {}).get("tags", [])
     ]
     assert tagged, f"{nb.name}: no cell tagged 'parameters'"
     first_code = next(i for i, c in enumerate(cells) if c["cell_type"] == "code")
-    assert tagged[0] == first_code, f"{nb.name}: the parameters cell must be the first code cell"
+    assert tagged[0] == first_code, (
+        f"{nb.name}: the parameters cell must be the first code cell"
+    )
 
 
 @pytest.mark.notebook
