@@ -138,6 +138,7 @@ class CellTables:
     loaded: np.ndarray  # (S * 100, 2) int8, pieces loaded per type
     surplus: np.ndarray  # (S * 100, 2) int8, pieces beyond the target, per type
     moved: np.ndarray  # (S * 100, 2) bool, which robots' moves ran
+    events: np.ndarray  # (S * 100,) bool, any of the three counters above changes
     obs: np.ndarray  # (S, 29) float32
     delivered: np.ndarray  # (S, 2) int16, pieces delivered per type
     occupancy: np.ndarray  # (S,) int8, occupancy code
@@ -213,7 +214,7 @@ def cell_tables(
     obs[s, occ] = 1.0
     obs[:, 27] = d1 / target
     obs[:, 28] = d2 / target
-    return CellTables(
+    tables = CellTables(
         target=target,
         n_states=n,
         initial_state=0,
@@ -224,12 +225,17 @@ def cell_tables(
         loaded=load_s.reshape(-1, 2).astype(np.int8),
         surplus=surplus.reshape(-1, 2).astype(np.int8),
         moved=moved_s.reshape(-1, 2),
+        events=(by_robot.any(-1) | load_s.any(-1) | surplus.any(-1)).reshape(-1),
         obs=obs,
         delivered=np.stack([d1, d2], -1).astype(np.int16),
         occupancy=occ.astype(np.int8),
         locked=locked,
         done=done,
     )
+    for value in vars(tables).values():  # shared by every env: read-only
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return tables
 
 
 def make_state(tables: CellTables, occupancy=(0, 0, 0), delivered=(0, 0)) -> int:
@@ -468,14 +474,16 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
         d = self.tables.delivered[self._state]
         return int(d[0]), int(d[1])
 
-    def _info(self) -> dict[str, Any]:
+    def _info(self, reward_per_robot: np.ndarray) -> dict[str, Any]:
+        # fresh arrays every call: users keep infos, and the tables are shared
+        t, state = self.tables, self._state
         return {
-            "reward_per_robot": self._reward_per_robot.copy(),
-            "delivered": self.tables.delivered[self._state].copy(),
+            "reward_per_robot": reward_per_robot.copy(),
+            "delivered": t.delivered[state].copy(),
             "delivered_by_robot": self._by_robot.copy(),
             "loaded": self._loaded.copy(),
             "surplus": self._surplus.copy(),
-            "locked": bool(self.tables.locked[self._state]),
+            "locked": t.locked.item(state),
             "steps": self._steps,
         }
 
@@ -489,50 +497,44 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(
                 f"unknown reset options {sorted(unknown)}; allowed: occupancy, delivered"
             )
+        t = self.tables
         self._state = make_state(
-            self.tables,
-            options.get("occupancy", (0, 0, 0)),
-            options.get("delivered", (0, 0)),
+            t, options.get("occupancy", (0, 0, 0)), options.get("delivered", (0, 0))
         )
         self._steps = 0
-        self._reward_per_robot = np.zeros(2, np.float32)
+        self._done = False
+        occ = self.occupancy  # pieces in the cell or already delivered were loaded
+        self._loaded = (
+            np.array([occ.count(WP1), occ.count(WP2)]) + t.delivered[self._state]
+        )
         self._by_robot = np.zeros(2, np.int64)
-        self._loaded = np.zeros(2, np.int64)
-        occ = self.occupancy  # pieces already in the cell or delivered count as loaded
-        self._loaded += [occ.count(WP1), occ.count(WP2)]
-        self._loaded += self.tables.delivered[self._state]
         self._surplus = np.zeros(2, np.int64)
-        return self.tables.obs[self._state].copy(), self._info()
+        return t.obs[self._state].copy(), self._info(np.zeros(2, np.float32))
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._state is None:
-            raise gym.error.ResetNeeded("call reset() before step()")
+        if self._state is None or self._done:
+            raise gym.error.ResetNeeded(
+                "call reset() before step() (and after an episode ends)"
+            )
         a0, a1 = check_joint_action(action)
         t = self.tables
-        if t.done[self._state]:
-            raise gym.error.ResetNeeded(
-                "the episode has ended; call reset() before step()"
-            )
         i = 100 * self._state + 10 * a0 + a1
-        self._state = t.next_state.item(i)
+        self._state = state = t.next_state.item(i)
         self._steps += 1
         reward = t.reward.item(i)
-        self._reward_per_robot = t.reward_per_robot[i].copy()
-        self._by_robot += t.delivered_by_robot[i]
-        self._loaded += t.loaded[i]
-        self._surplus += t.surplus[i]
-        terminated = bool(t.done[self._state])
+        reward_per_robot = t.reward_per_robot[i]
+        if t.events.item(i):
+            self._by_robot += t.delivered_by_robot[i]
+            self._loaded += t.loaded[i]
+            self._surplus += t.surplus[i]
+        terminated = t.done.item(state)
         truncated = not terminated and self._steps >= self.max_episode_steps
         if truncated:
             reward += self.truncated_reward
-            self._reward_per_robot += self.truncated_reward
-        return (
-            t.obs[self._state].copy(),
-            float(reward),
-            terminated,
-            truncated,
-            self._info(),
-        )
+            reward_per_robot = reward_per_robot + np.float32(self.truncated_reward)
+        self._done = terminated or truncated
+        obs = t.obs[state].copy()
+        return obs, reward, terminated, truncated, self._info(reward_per_robot)
 
     def render(self) -> str | np.ndarray | None:
         if self.render_mode is None:
