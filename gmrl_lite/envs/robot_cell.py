@@ -374,8 +374,11 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
     3. Truncation: `max_episode_steps` (1000) steps taken (reward -100 added).
        The truncation is the env's own, because it carries a reward.
 
-    Two further states, (empty, WP1, WP2) and (WP1, WP2, empty), are traps:
-    a move is still possible, but every one leads to a locked state.
+    Five further occupancies are dead ends, not yet locked: whenever a WP1
+    stands left of a WP2 the two face each other and can never pass, so
+    unless the last pieces finish first, every path ends in a lock
+    (`controllers.facing`).  Learning to keep the
+    two streams apart is the cell's coordination problem.
 
     `info` after each step: `reward_per_robot` (2,), `delivered` per type (2,),
     `delivered_by_robot` (2,), `loaded` per type (2,), `surplus` per type
