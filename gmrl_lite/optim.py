@@ -22,6 +22,7 @@ from torch.optim import Optimizer
 from gmrl_lite import schedule
 from gmrl_lite.masks import (
     DECISIONS,
+    Segments,
     decision_matrix,
     heaviside_mask,
     segment_threshold,
@@ -125,10 +126,7 @@ class _Bucket:
         self.sizes = [p.numel() for p in params]
         p0 = params[0]
         n = sum(self.sizes)
-        self.lengths = torch.tensor(self.sizes, device=p0.device)
-        self.segment_ids = torch.repeat_interleave(
-            torch.arange(len(params), device=p0.device), self.lengths, output_size=n
-        )
+        self.segments = Segments(self.sizes, p0.device)
         self.flat: dict[str, Tensor] = {}
         for key, fill in keys.items():
             parts = [
@@ -141,14 +139,56 @@ class _Bucket:
             self.flat[key] = flat
             for p, view in zip(params, self.views(flat), strict=True):
                 state[p][key] = view
-        self.step = state[p0].get("step", 0)
-        for p in params:
-            state[p]["step"] = self.step
-        self.work = torch.empty(n, dtype=p0.dtype, device=p0.device)  # the step
+        self.states = [state[p] for p in params]
+        self.step = self.states[0].get("step", 0)
+        for st in self.states:
+            st["step"] = self.step
+
+        def buffer() -> Tensor:
+            return torch.empty(n, dtype=p0.dtype, device=p0.device)
+
+        # scratch space reused at every step: no large allocation in the hot path
+        self.g, self.w, self.denom, self.dir, self.d, self.work = (
+            buffer() for _ in range(6)
+        )
+        self.g_views, self.w_views = self.views(self.g), self.views(self.w)
         self.work_views = self.views(self.work)
-        self.mask_views = self.views(self.flat["mask"]) if "mask" in self.flat else None
-        self.signal_abs = torch.zeros(len(params), dtype=p0.dtype, device=p0.device)
+        self.denom_views = self.views(self.denom)
+        self.exp_avg_views = (
+            self.views(self.flat["exp_avg"]) if "exp_avg" in self.flat else None
+        )
+        self.effective_views = {
+            key: self.views(self.flat[key])
+            for key in ("mask", "momentum")
+            if key in self.flat
+        }
+        self._signal_abs = torch.zeros(len(params), dtype=p0.dtype, device=p0.device)
         self.step_abs: Tensor | None = None
+        self.lazy: tuple | None = (
+            None  # what measuring the last step needs, until asked
+        )
+
+    @property
+    def signal_abs(self) -> Tensor:
+        """Σ|M_eff ∘ x| per layer of the last step; computed on first request
+        (from buffers that stay valid until the next step), so a step that is
+        not measured does not pay for it."""
+        if self.lazy is not None:
+            bias_correction1, lr, effective = self.lazy
+            magnitude = self.dir.abs()
+            sums = (
+                self.segments.dots(magnitude, effective)
+                if effective is not None
+                else self.segments.sums(magnitude)
+            )
+            self._signal_abs = sums.div_(bias_correction1)
+            self.step_abs = self._signal_abs * lr
+            self.lazy = None
+        return self._signal_abs
+
+    @signal_abs.setter
+    def signal_abs(self, value: Tensor) -> None:
+        self._signal_abs, self.lazy = value, None
 
     def views(self, flat: Tensor) -> list[Tensor]:
         return [
@@ -156,15 +196,13 @@ class _Bucket:
             for v, p in zip(flat.split(self.sizes), self.params, strict=True)
         ]
 
-    def gather(self, tensors: list[Tensor]) -> Tensor:
+    def gather(self, tensors: list[Tensor], views: list[Tensor], out: Tensor) -> Tensor:
+        """The tensors, flattened: copied into `out` (through its `views`), or
+        a view of the tensor itself when there is only one."""
         if len(tensors) == 1:
             return tensors[0].reshape(-1)
-        return torch.cat([t.reshape(-1) for t in tensors])
-
-    def segment_sum(self, x: Tensor) -> Tensor:
-        if len(self.sizes) == 1:
-            return x.sum().reshape(1)
-        return torch.segment_reduce(x, "sum", lengths=self.lengths)
+        torch._foreach_copy_(views, tensors)
+        return out
 
 
 class _GMBase(Optimizer):
@@ -266,10 +304,9 @@ class _GMBase(Optimizer):
         st = group["gm_state"]
         if method in SCHEDULED_METHODS and not st["mask_due"]:
             return b.flat["mask"] if st["recomputations"] else None
-        d = decision_matrix(signal, weights, group["decision"])
-        mu = segment_threshold(d, b.lengths, group["threshold"])
-        ids = b.segment_ids if len(b.sizes) > 1 else None
-        mask = heaviside_mask(d, mu, group["lam"], ids, out=b.flat["mask"])
+        d = decision_matrix(signal, weights, group["decision"], out=b.d, scratch=b.work)
+        mu = segment_threshold(d, b.segments, group["threshold"])
+        mask = heaviside_mask(d, mu, group["lam"], b.segments, out=b.flat["mask"])
         if method in SCHEDULED_METHODS:
             return mask
         momentum = b.flat["momentum"]
@@ -324,7 +361,7 @@ class _GMBase(Optimizer):
         for index, (_, buckets) in sorted(self._buckets.items()):
             group = self.param_groups[index]
             for b in buckets:
-                signal = b.signal_abs.tolist()
+                signal = b.signal_abs.tolist()  # (also fills b.step_abs)
                 steps = (
                     b.step_abs.tolist()
                     if b.step_abs is not None
@@ -520,26 +557,24 @@ class GMAdam(_GMBase):
     def _step_bucket(self, group: dict, b: _Bucket) -> None:
         beta1, beta2 = group["betas"]
         lr = float(group["lr"])
-        g = b.gather([p.grad for p in b.params])
+        method = group["method"]
+        g = b.gather([p.grad for p in b.params], b.g_views, b.g)
         if group["maximize"]:
-            g = -g
-        w = (
-            b.gather(b.params)
-            if group["method"] != "wogm" or group["weight_decay"]
-            else None
-        )
+            g = torch.neg(g, out=b.g)
+        need_w = method != "wogm" or group["weight_decay"]
+        w = b.gather(b.params, b.w_views, b.w) if need_w else None
         if group["weight_decay"]:
-            g = g.add(w, alpha=group["weight_decay"])
-        grad_mask = None
+            g = torch.add(g, w, alpha=group["weight_decay"], out=b.g)
         if group["placement"] == "grad":
-            grad_mask = self._mask(group, b, g, w)
-            if grad_mask is not None:
-                g = g.mul(grad_mask)
-            b.signal_abs = b.segment_sum(g.abs())
+            effective = self._mask(group, b, g, w)
+            if effective is not None:
+                g = torch.mul(g, effective, out=b.g)
+            b.signal_abs = b.segments.abs_sums(g)
 
+        # Adam, written as torch.optim.Adam writes it (bit for bit at M = 1)
         b.step += 1
-        for p in b.params:
-            self.state[p]["step"] = b.step
+        for st in b.states:
+            st["step"] = b.step
         exp_avg, exp_avg_sq = b.flat["exp_avg"], b.flat["exp_avg_sq"]
         exp_avg.lerp_(g, 1 - beta1)
         exp_avg_sq.mul_(beta2).addcmul_(g, g, value=1 - beta2)
@@ -551,36 +586,27 @@ class GMAdam(_GMBase):
                 b.flat["max_exp_avg_sq"], exp_avg_sq, out=b.flat["max_exp_avg_sq"]
             )
             exp_avg_sq = b.flat["max_exp_avg_sq"]
-        denom = (exp_avg_sq.sqrt() / bias_correction2**0.5).add_(group["eps"])
+        denom = (
+            torch.sqrt(exp_avg_sq, out=b.denom)
+            .div_(bias_correction2**0.5)
+            .add_(group["eps"])
+        )
+        direction = torch.div(exp_avg, denom, out=b.dir)  # u · (1 − β₁ᵗ)
 
-        upd = torch.mul(
-            exp_avg, -step_size, out=b.work
-        )  # as Adam: (-lr/bc1 · m) / denom
+        numerator = b.exp_avg_views
         if group["placement"] == "update":
             effective = None
-            method = group["method"]
             if method != "wogm":
                 fresh = method in MOMENTUM_METHODS or group["gm_state"]["mask_due"]
-                direction = (
-                    torch.div(exp_avg, denom) if fresh else None
-                )  # u · (1 − β₁ᵗ)
-                effective = self._mask(group, b, direction, w)
+                effective = self._mask(group, b, direction if fresh else None, w)
             if effective is not None:
-                upd.mul_(effective)
-            upd.div_(denom)
-            if lr > 0:
-                b.step_abs = b.segment_sum(upd.abs())
-                b.signal_abs = b.step_abs / lr
-            else:
-                u = torch.div(exp_avg, denom).div_(bias_correction1)
-                b.signal_abs = b.segment_sum(
-                    (u.mul_(effective) if effective is not None else u).abs_()
-                )
-                b.step_abs = torch.zeros_like(b.signal_abs)
+                torch.mul(exp_avg, effective, out=b.work)
+                numerator = b.work_views
+            b.lazy = (bias_correction1, lr, effective)
         else:
-            upd.div_(denom)
-            b.step_abs = b.segment_sum(upd.abs())
-        torch._foreach_add_(b.params, b.work_views)
+            b.step_abs = b.segments.abs_sums(direction).mul_(step_size)
+        # W ← W − lr/(1 − β₁ᵗ) · (M_eff ∘ m) / (√v̂ + ε)  =  W − lr · M_eff ∘ u
+        torch._foreach_addcdiv_(b.params, numerator, b.denom_views, -step_size)
 
 
 class GradientMonitor(_GMBase):
@@ -646,13 +672,14 @@ class GradientMonitor(_GMBase):
             due = self._begin_group(group)
             for b in self._group_buckets(index, group):
                 grads = [p.grad for p in b.params]
-                g = b.gather(grads)
-                effective = self._mask(group, b, g, b.gather(b.params))
-                if effective is not None:
-                    torch.mul(g, effective, out=b.work)
-                    torch._foreach_copy_(grads, b.work_views)
-                    b.signal_abs = b.segment_sum(b.work.abs())
-                else:
-                    b.signal_abs = b.segment_sum(g.abs())
+                g = b.gather(grads, b.g_views, b.g)
+                effective = self._mask(group, b, g, b.gather(b.params, b.w_views, b.w))
+                magnitude = torch.abs(g, out=b.work)
+                if effective is None:
+                    b.signal_abs = b.segments.sums(magnitude)
+                    continue
+                b.signal_abs = b.segments.dots(magnitude, effective)
+                key = "momentum" if effective is b.flat.get("momentum") else "mask"
+                torch._foreach_mul_(grads, b.effective_views[key])
             self._end_group(group, due)
         return loss

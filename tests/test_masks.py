@@ -5,6 +5,7 @@ import torch
 
 from gmrl_lite.masks import (
     DIV_EPS,
+    Segments,
     active_rows,
     decision_matrix,
     gm_mask,
@@ -52,7 +53,7 @@ def test_unknown_decision_is_rejected():
 
 def test_mean_threshold_and_ties_are_active():
     d = torch.tensor([1.0, 2.0, 3.0, 6.0])  # mean 3
-    mu = segment_threshold(d, torch.tensor([4]))
+    mu = segment_threshold(d, Segments([4]))
     assert mu.tolist() == [3.0]
     # λ = 1: the threshold is 3, and the tie D = 3 is kept, H(0) = 1
     assert heaviside_mask(d, mu, 1.0).tolist() == [0.0, 0.0, 1.0, 1.0]
@@ -70,16 +71,31 @@ def test_all_equal_entries_are_all_active():
 
 def test_segments_are_thresholded_separately():
     d = torch.tensor([1.0, 3.0, 10.0, 20.0, 30.0])
-    lengths = torch.tensor([2, 3])
-    mu = segment_threshold(d, lengths)
-    assert mu.tolist() == [2.0, 20.0]
-    ids = torch.tensor([0, 0, 1, 1, 1])
-    assert heaviside_mask(d, mu, 1.0, ids).tolist() == [0.0, 1.0, 0.0, 1.0, 1.0]
+    for loop in (False, True):  # one segment_reduce, or a loop over layers
+        segments = Segments([2, 3])
+        segments.loop = loop
+        mu = segment_threshold(d, segments)
+        assert mu.tolist() == [2.0, 20.0]
+        assert heaviside_mask(d, mu, 1.0, segments).tolist() == [
+            0.0,
+            1.0,
+            0.0,
+            1.0,
+            1.0,
+        ]
+        assert segments.abs_sums(-d).tolist() == [4.0, 60.0]
+    assert gm_mask(d, torch.ones(5), 1.0, sizes=[2, 3]).tolist() == [
+        0.0,
+        1.0,
+        0.0,
+        1.0,
+        1.0,
+    ]
 
 
 def test_percentile_threshold():
     d = torch.arange(1.0, 11.0)  # 1..10
-    mu = segment_threshold(d, torch.tensor([10]), threshold=50)
+    mu = segment_threshold(d, Segments([10]), threshold=50)
     assert mu.item() == pytest.approx(5.5)
     assert heaviside_mask(d, mu, 1.0).sum().item() == 5
 
