@@ -1,7 +1,13 @@
 """The command line: `python -m gmrl_lite <command> ...`.
 
-Commands are small modules; each exposes `main(argv) -> int`.  `bench NAME`
-runs `gmrl_lite.bench.NAME`.
+Each command is a small module exposing `main(argv) -> int`; this file only
+dispatches, so a command's options live beside the code they drive:
+
+    train robot-cell ...   gmrl_lite.a2c           (the two-robot A2C)
+    train ENV_ID ...       gmrl_lite.ppo           (PPO on Gymnasium envs)
+    study NAME ...         gmrl_lite.studies.NAME  (a full study into data/)
+    sweep SPEC ...         gmrl_lite.sweep         (a hyperparameter sweep)
+    bench NAME ...         gmrl_lite.bench.NAME    (a benchmark)
 """
 
 from __future__ import annotations
@@ -11,11 +17,17 @@ import importlib
 import pkgutil
 import sys
 
-import gmrl_lite.bench
+
+def _modules(package: str) -> list[str]:
+    try:
+        pkg = importlib.import_module(package)
+    except ModuleNotFoundError:
+        return []
+    return sorted(m.name.replace("_", "-") for m in pkgutil.iter_modules(pkg.__path__))
 
 
-def _benchmarks() -> list[str]:
-    return sorted(m.name for m in pkgutil.iter_modules(gmrl_lite.bench.__path__))
+def _run(module: str, argv: list[str]) -> int:
+    return int(importlib.import_module(module).main(argv) or 0)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -23,17 +35,34 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = argparse.ArgumentParser(
         prog="python -m gmrl_lite",
-        description="Gradient Monitored Reinforcement Learning: benchmarks, training, studies.",
+        description="Gradient Monitored Reinforcement Learning: training, studies, sweeps, benchmarks.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    bench = sub.add_parser("bench", help="run a benchmark and print its figures")
-    bench.add_argument("name", choices=_benchmarks(), help="which benchmark")
-    bench.add_argument(
-        "rest", nargs=argparse.REMAINDER, help="options of that benchmark"
+    train = sub.add_parser(
+        "train", help="train one run: robot-cell (A2C) or a Gymnasium env id (PPO)"
     )
-    args = parser.parse_args(argv)
-    if args.command == "bench":
-        module = importlib.import_module(f"gmrl_lite.bench.{args.name}")
-        return int(module.main(args.rest) or 0)
-    parser.error(f"unknown command {args.command!r}")  # pragma: no cover
-    return 2
+    train.add_argument("env", help="robot-cell, or a Gymnasium id such as CartPole-v1")
+    study = sub.add_parser("study", help="run a full study and store it under data/")
+    study.add_argument(
+        "name", choices=_modules("gmrl_lite.studies"), help="which study"
+    )
+    sub.add_parser("sweep", help="run a hyperparameter sweep from a spec file")
+    bench = sub.add_parser("bench", help="run a benchmark and print its figures")
+    bench.add_argument(
+        "name", choices=_modules("gmrl_lite.bench"), help="which benchmark"
+    )
+    for p in (train, study, bench):
+        p.add_argument("rest", nargs=argparse.REMAINDER, help="options of that command")
+    args, rest = parser.parse_known_args(argv)
+    if args.command == "train":
+        extra = [*args.rest, *rest]
+        if args.env == "robot-cell":
+            return _run("gmrl_lite.a2c", extra)
+        return _run("gmrl_lite.ppo", [args.env, *extra])
+    if args.command == "study":
+        return _run(
+            f"gmrl_lite.studies.{args.name.replace('-', '_')}", [*args.rest, *rest]
+        )
+    if args.command == "sweep":
+        return _run("gmrl_lite.sweep", rest)
+    return _run(f"gmrl_lite.bench.{args.name.replace('-', '_')}", [*args.rest, *rest])
