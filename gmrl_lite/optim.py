@@ -127,6 +127,17 @@ class _Bucket:
         p0 = params[0]
         n = sum(self.sizes)
         self.segments = Segments(self.sizes, p0.device)
+        rows = [p.shape[0] if p.dim() > 0 and p.numel() > 0 else 1 for p in params]
+        self.rows_per_layer = torch.tensor(rows, device=p0.device)
+        self.row_lengths = torch.tensor(
+            [
+                n // r
+                for p, r in zip(params, rows, strict=True)
+                for n in [p.numel()]
+                for _ in range(r)
+            ],
+            device=p0.device,
+        )
         self.flat: dict[str, Tensor] = {}
         for key, fill in keys.items():
             parts = [
@@ -195,6 +206,37 @@ class _Bucket:
             v.view_as(p)
             for v, p in zip(flat.split(self.sizes), self.params, strict=True)
         ]
+
+    def stats(self) -> dict[str, Tensor]:
+        """SPEC §1.7 per layer of this bucket, as tensors of one entry per layer."""
+        sizes = self.segments.lengths.to(self._signal_abs.dtype)
+        signal = self.signal_abs  # first: it may fill step_abs
+        mask, momentum = self.flat.get("mask"), self.flat.get("momentum")
+        if mask is None:
+            active = torch.ones_like(sizes)
+            neurons = self.rows_per_layer.to(sizes.dtype)
+        else:
+            active = self.segments.sums(mask) / sizes
+            row_any = torch.segment_reduce(mask, "max", lengths=self.row_lengths)
+            neurons = torch.segment_reduce(row_any, "sum", lengths=self.rows_per_layer)
+        if momentum is None:
+            active_momentum = mean_momentum = active
+        else:
+            active_momentum = (
+                self.segments.sums((momentum >= 0.5).to(momentum.dtype)) / sizes
+            )
+            mean_momentum = self.segments.sums(momentum) / sizes
+        return {
+            "update_abs_sum": signal,
+            "step_abs_sum": self.step_abs
+            if self.step_abs is not None
+            else torch.full_like(sizes, float("nan")),
+            "active_mask": active,
+            "active_momentum": active_momentum,
+            "mean_momentum": mean_momentum,
+            "active_neurons": neurons,
+            "neurons": self.rows_per_layer.to(sizes.dtype),
+        }
 
     def gather(self, tensors: list[Tensor], views: list[Tensor], out: Tensor) -> Tensor:
         """The tensors, flattened: copied into `out` (through its `views`), or
@@ -335,80 +377,52 @@ class _GMBase(Optimizer):
                 names[p] = given[pi] if given else f"group{gi}.param{pi}"
         return names
 
+    def _ordered_buckets(self) -> list[tuple[dict, _Bucket]]:
+        return [
+            (self.param_groups[index], b)
+            for index, (_, buckets) in sorted(self._buckets.items())
+            for b in buckets
+        ]
+
     def update_abs_sum(self) -> Tensor:
         """Σ|M_ζ ∘ u| of the last step, one entry per layer that stepped, in
         `measurements()["layers"]` order; cheap enough to call at every step."""
-        parts = [
-            b.signal_abs for _, (_, bs) in sorted(self._buckets.items()) for b in bs
-        ]
+        parts = [b.signal_abs for _, b in self._ordered_buckets()]
         return torch.cat(parts) if parts else torch.zeros(0)
+
+    def layer_stats(self) -> dict[str, Tensor]:
+        """The per-layer measurements of `measurements()` as tensors (one entry
+        per layer that stepped, in the same order): a few tensor operations,
+        for trainers that record them often."""
+        parts = [b.stats() for _, b in self._ordered_buckets()]
+        if not parts:
+            return {}
+        return {k: torch.cat([part[k] for part in parts]) for k in parts[0]}
 
     def measurements(self) -> dict[str, Any]:
         """SPEC §1.7 after the last step, as plain numbers.
 
         Per layer: `update_abs_sum` Σ|M_ζ∘u| (the masked Adam direction, or the
         masked gradient for placement="grad": the paper's "gradients
-        propagating"), `step_abs_sum` Σ|Δw| (that times lr; None for
+        propagating"), `step_abs_sum` Σ|Δw| (that times lr; NaN for
         GradientMonitor), `active_mask` (share of entries with M = 1),
         `active_momentum` (share with M_ζ ≥ 0.5; equals active_mask without a
         momentum matrix), `mean_momentum` (mean of M_ζ: the share of the update
-        let through), `active_neurons`/`neurons` (rows with any M = 1).
+        let through), `active_neurons`/`neurons` (rows with any M = 1; a row is
+        an output neuron of a weight matrix, or one entry of a bias).
         Also λ, η and the number of mask recomputations of each group.
         """
         names = self._layer_names()
         layers = []
-        total = 0.0
-        for index, (_, buckets) in sorted(self._buckets.items()):
-            group = self.param_groups[index]
-            for b in buckets:
-                signal = b.signal_abs.tolist()  # (also fills b.step_abs)
-                steps = (
-                    b.step_abs.tolist()
-                    if b.step_abs is not None
-                    else [None] * len(b.params)
-                )
-                for i, p in enumerate(b.params):
-                    st = self.state[p]
-                    mask = st.get("mask")
-                    momentum = st.get("momentum")
-                    active = float(mask.mean()) if mask is not None else 1.0
-                    rows = (
-                        mask.reshape(mask.shape[0], -1)
-                        if mask is not None and mask.dim() > 1
-                        else None
-                    )
-                    n_rows = p.shape[0] if p.dim() > 0 else 1
-                    if mask is None:
-                        neurons = n_rows
-                    elif rows is not None:
-                        neurons = int((rows > 0).any(dim=1).sum())
-                    else:
-                        neurons = (
-                            int((mask.reshape(-1) > 0).sum())
-                            if p.dim() > 0
-                            else int(mask.item() > 0)
-                        )
-                    layers.append(
-                        {
-                            "name": names[p],
-                            "numel": p.numel(),
-                            "update_abs_sum": signal[i],
-                            "step_abs_sum": steps[i],
-                            "active_mask": active,
-                            "active_momentum": float(
-                                (momentum >= 0.5).to(p.dtype).mean()
-                            )
-                            if momentum is not None
-                            else active,
-                            "mean_momentum": float(momentum.mean())
-                            if momentum is not None
-                            else active,
-                            "active_neurons": neurons,
-                            "neurons": n_rows,
-                            "lam": float(group["lam"]),
-                        }
-                    )
-                    total += signal[i]
+        for group, b in self._ordered_buckets():
+            stats = {k: v.tolist() for k, v in b.stats().items()}
+            for i, p in enumerate(b.params):
+                row = {"name": names[p], "numel": p.numel()}
+                row.update({k: v[i] for k, v in stats.items()})
+                row["active_neurons"] = int(row["active_neurons"])
+                row["neurons"] = int(row["neurons"])
+                row["lam"] = float(group["lam"])
+                layers.append(row)
         groups = [
             {
                 "lam": float(g["lam"]),
@@ -422,7 +436,7 @@ class _GMBase(Optimizer):
         return {
             "lam": groups[0]["lam"],
             "eta": groups[0]["eta"],
-            "update_abs_sum": total,
+            "update_abs_sum": sum(L["update_abs_sum"] for L in layers),
             "groups": groups,
             "layers": layers,
         }

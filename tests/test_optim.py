@@ -608,3 +608,21 @@ def test_bad_iteration_reports():
 def test_gradient_monitor_rejects_bad_arguments():
     with pytest.raises(ValueError, match="method must be one of"):
         GradientMonitor(mlp().parameters(), method="adam")
+
+
+def test_layer_stats_match_measurements():
+    net = mlp()
+    opt = GMAdam(net.named_parameters(), lr=1e-2, method="f-wgm", lam=1.0, eta_start=0)
+    one_step(net, opt, batches(1)[0])
+    stats = opt.layer_stats()
+    layers = opt.measurements()["layers"]
+    for key in (
+        "update_abs_sum",
+        "active_mask",
+        "active_neurons",
+        "neurons",
+        "mean_momentum",
+    ):
+        assert stats[key].tolist() == pytest.approx([L[key] for L in layers]), key
+    assert (stats["active_neurons"] <= stats["neurons"]).all()
+    assert stats["active_mask"].min() < 1
