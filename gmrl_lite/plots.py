@@ -1,0 +1,213 @@
+"""Matplotlib figures the notebooks share.  Every function returns its Figure
+(and does not show it), so a notebook, a widget or a script decides what to
+do with it; matplotlib only, no seaborn."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib import colors
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+METHOD_COLORS = {
+    "wogm": "tab:gray",
+    "f-wgm": "tab:blue",
+    "u-wgm": "tab:orange",
+    "m-wgm": "tab:green",
+    "am-wgm": "tab:red",
+}
+"""One colour per GM method, the same in every notebook."""
+
+MASK_CMAP = colors.ListedColormap(["#d9d9d9", "#1a1a1a"])
+"""Mask heatmaps: light grey = 0 (masked), black = 1 (active)."""
+
+
+def _array(x: object) -> np.ndarray:
+    """A 2-D numpy array from a tensor or array (a vector becomes one row)."""
+    a = x.detach().cpu().numpy() if hasattr(x, "detach") else np.asarray(x)
+    return a.reshape(1, -1) if a.ndim == 1 else a.reshape(a.shape[0], -1)
+
+
+def heatmap(
+    ax: Axes,
+    values: object,
+    *,
+    title: str = "",
+    cmap: str | colors.Colormap = "viridis",
+    norm: colors.Normalize | None = None,
+    colorbar: bool = True,
+    label: str = "",
+):
+    """Draw a layer (rows = output neurons, columns = inputs) on `ax`;
+    returns the colorbar (or None)."""
+    a = _array(values)
+    image = ax.imshow(a, cmap=cmap, norm=norm, aspect="equal", interpolation="nearest")
+    ax.set_title(title)
+    ax.set_xlabel("input")
+    ax.set_ylabel("neuron")
+    ax.set_xticks(range(a.shape[1]))
+    ax.set_yticks(range(a.shape[0]))
+    ax.tick_params(labelsize=6)
+    if not colorbar:
+        return None
+    bar = ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.04)
+    bar.set_label(label)
+    return bar
+
+
+def plot_mask(ax: Axes, mask: object, *, title: str | None = None) -> None:
+    """A 0/1 mask (or a momentum matrix M_ζ in [0, 1]) on `ax`, titled with
+    its share of active entries."""
+    a = _array(mask)
+    binary = np.isin(a, (0.0, 1.0)).all()
+    heatmap(
+        ax,
+        a,
+        title=title
+        if title is not None
+        else (f"M: {a.mean():.0%} active" if binary else f"M_ζ: mean {a.mean():.2f}"),
+        cmap=MASK_CMAP if binary else "Greys",
+        norm=colors.Normalize(0, 1),
+        colorbar=not binary,
+    )
+
+
+def plot_mask_anatomy(
+    D: object,
+    mu: float,
+    M: object,
+    lam: float,
+    *,
+    momentum: object | None = None,
+    title: str | None = None,
+) -> Figure:
+    """The mask of one layer, in three heatmaps: the decision matrix D (log
+    colour, with μ and λμ marked on its colour bar), D − λμ (red ≥ 0: kept,
+    blue < 0: masked) and M = H(D − λμ); a fourth shows M_ζ when given."""
+    d = _array(D)
+    mu = float(mu)
+    panels = 3 if momentum is None else 4
+    fig, axes = plt.subplots(
+        1, panels, figsize=(3.6 * panels, 3.6), layout="constrained"
+    )
+    positive = d[d > 0]
+    low = positive.min() if positive.size else 1e-12
+    bar = heatmap(
+        axes[0],
+        np.maximum(d, low),
+        title="D = |u / W|  (bar: — μ, -- λμ)",
+        norm=colors.LogNorm(low, max(d.max(), low * 10)),
+        label="D (log)",
+    )
+    for value, style in ((mu, "-"), (lam * mu, "--")):
+        if value > 0:
+            bar.ax.axhline(value, color="red", ls=style, lw=1.5)
+    margin = d - lam * mu
+    scale = max(float(np.abs(margin).max()), 1e-12)
+    heatmap(
+        axes[1],
+        margin,
+        title=f"D − λμ   (λ = {lam:g}, μ = {mu:.3g})",
+        cmap="RdBu_r",
+        norm=colors.SymLogNorm(linthresh=max(mu / 10, 1e-12), vmin=-scale, vmax=scale),
+        label="≥ 0 kept, < 0 masked",
+    )
+    plot_mask(axes[2], M, title=f"M = H(D − λμ): {_array(M).mean():.0%} active")
+    if momentum is not None:
+        plot_mask(axes[3], momentum, title=f"M_ζ: mean {_array(momentum).mean():.2f}")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def _draw_curves(
+    ax: Axes,
+    df: pd.DataFrame,
+    x: str,
+    y: str,
+    hue: str | None,
+    smooth: int,
+    styles: dict | None,
+) -> None:
+    groups = df.groupby(hue, sort=False) if hue else [(None, df)]
+    for key, part in groups:
+        values = part[y]
+        if smooth > 1:
+            values = values.rolling(smooth, min_periods=1).mean()
+        style = dict(styles.get(key, {})) if styles else {}
+        style.setdefault("color", METHOD_COLORS.get(key))
+        ax.plot(part[x], values, label=key, **style)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.grid(alpha=0.3)
+
+
+def plot_curves(
+    df: pd.DataFrame,
+    x: str,
+    ys: str | Sequence[str],
+    hue: str | None = "method",
+    *,
+    logy: Sequence[str] = (),
+    smooth: int = 1,
+    titles: dict[str, str] | None = None,
+    styles: dict | None = None,
+    title: str | None = None,
+    axes: Sequence[Axes] | None = None,
+) -> Figure:
+    """One panel per column in `ys` against `x`, one line per value of `hue`
+    (coloured by METHOD_COLORS when the values are method names).
+
+    Args:
+        logy: the columns drawn on a log scale.
+        smooth: window of a rolling mean (1: none).
+        titles: a panel title per column (default: the column name).
+        styles: matplotlib keyword arguments per hue value, e.g. {"wogm": {"ls": "--"}}.
+        axes: draw into these axes instead of a new figure.
+    """
+    ys = [ys] if isinstance(ys, str) else list(ys)
+    if axes is None:
+        fig, axes = plt.subplots(
+            1,
+            len(ys),
+            figsize=(4.2 * len(ys), 3.2),
+            layout="constrained",
+            squeeze=False,
+        )
+        axes = axes[0]
+    fig = axes[0].figure
+    for ax, y in zip(axes, ys, strict=True):
+        _draw_curves(ax, df, x, y, hue, smooth, styles)
+        if y in logy:
+            ax.set_yscale("log")
+        ax.set_title((titles or {}).get(y, y))
+    if hue:
+        axes[-1].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_mask_with_curves(
+    mask: object,
+    df: pd.DataFrame,
+    *,
+    x: str = "step",
+    ys: Sequence[str] = ("test_loss", "mean_momentum"),
+    hue: str | None = "method",
+    logy: Sequence[str] = ("test_loss",),
+    title: str | None = None,
+) -> Figure:
+    """A layer's mask beside a short training curve: what a λ/ζ widget draws."""
+    fig, axes = plt.subplots(
+        1, 1 + len(ys), figsize=(3.8 * (1 + len(ys)), 3.2), layout="constrained"
+    )
+    plot_mask(axes[0], mask)
+    plot_curves(df, x, ys, hue, logy=logy, axes=axes[1:])
+    if title:
+        fig.suptitle(title)
+    return fig

@@ -1,0 +1,237 @@
+"""A small supervised task to watch gradient monitoring at work, without RL.
+
+A fixed random *teacher* network labels Gaussian inputs; a *student* with the
+paper's robot-cell body (2 × 10, Sigmoid) learns to imitate it by mean squared
+error, trained by :class:`gmrl_lite.GMAdam` with any of the GM methods.
+
+Schedules in steps.  GM's schedules count *iterations* η (episodes in the
+robot cell); here one iteration is one **epoch** (a pass over the training
+set, ``n_train // batch_size`` optimizer steps), and :func:`train_supervised`
+calls ``opt.end_iteration()`` at the end of every epoch.  So ``eta_start=2,
+eta_repeat=2`` makes F-WGM and U-WGM compute their first mask at the first
+step of epoch 3 and recompute it every second epoch after that.
+
+Every method sees the same initial weights and the same mini-batches for a
+given seed, so the curves differ only by what the mask does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+import torch
+from torch import Tensor, nn
+
+from gmrl_lite.optim import METHODS, GMAdam
+
+
+@dataclass(frozen=True)
+class Task:
+    """A regression data set: inputs and targets, split into train and test."""
+
+    x_train: Tensor
+    y_train: Tensor
+    x_test: Tensor
+    y_test: Tensor
+
+
+def make_task(
+    seed: int = 0,
+    *,
+    dim: int = 8,
+    n_train: int = 512,
+    n_test: int = 256,
+    teacher_hidden: int = 16,
+    noise: float = 0.05,
+) -> Task:
+    """Inputs x ~ N(0, I) in `dim` dimensions, targets y = teacher(x) + noise,
+    with a fixed random teacher `dim → teacher_hidden → 1` (tanh)."""
+    g = torch.Generator().manual_seed(10_000 + seed)
+    w1 = torch.randn(dim, teacher_hidden, generator=g) / dim**0.5
+    w2 = torch.randn(teacher_hidden, 1, generator=g) / teacher_hidden**0.5
+    x = torch.randn(n_train + n_test, dim, generator=g)
+    y = torch.tanh(2.0 * x @ w1) @ w2
+    y = y + noise * torch.randn(y.shape, generator=g)
+    return Task(x[:n_train], y[:n_train], x[n_train:], y[n_train:])
+
+
+def make_student(
+    seed: int = 0, *, dim: int = 8, hidden: tuple[int, ...] = (10, 10)
+) -> nn.Sequential:
+    """The student: `dim → 10 → 10 → 1` with Sigmoid activations (the paper's
+    2 × 10 body).  Its layers are named "0.weight", "0.bias", "2.weight", ..."""
+    torch.manual_seed(seed)
+    layers: list[nn.Module] = []
+    sizes = (dim, *hidden)
+    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+        layers += [nn.Linear(a, b), nn.Sigmoid()]
+    layers.append(nn.Linear(sizes[-1], 1))
+    return nn.Sequential(*layers)
+
+
+def _batches(task: Task, batch_size: int, seed: int):
+    """Mini-batches forever, epoch after epoch: (epoch, x, y)."""
+    g = torch.Generator().manual_seed(20_000 + seed)
+    n = len(task.x_train)
+    epoch = 0
+    while True:
+        order = torch.randperm(n, generator=g)
+        for i in range(0, n - batch_size + 1, batch_size):
+            idx = order[i : i + batch_size]
+            yield epoch, task.x_train[idx], task.y_train[idx]
+        epoch += 1
+
+
+def adam_direction(opt: torch.optim.Optimizer, p: Tensor) -> Tensor:
+    """Adam's update direction u = m̂ / (√v̂ + ε) of parameter `p` after the
+    last step (what GM masks with placement="update")."""
+    st = opt.state[p]
+    beta1, beta2 = opt.param_groups[0]["betas"]
+    eps = opt.param_groups[0]["eps"]
+    step = float(st["step"])
+    m_hat = st["exp_avg"] / (1 - beta1**step)
+    v_hat = st["exp_avg_sq"] / (1 - beta2**step)
+    return m_hat / (v_hat.sqrt() + eps)
+
+
+def snapshot_layer(
+    steps: int = 200,
+    seed: int = 0,
+    *,
+    layer: str = "2.weight",
+    lr: float = 1e-2,
+    batch_size: int = 32,
+) -> tuple[Tensor, Tensor]:
+    """Train the student with plain Adam for `steps` steps and return the
+    weights W and Adam's direction u of one layer: the raw material of a mask."""
+    torch.set_num_threads(1)
+    task, model = make_task(seed), make_student(seed)
+    opt = GMAdam(model.named_parameters(), lr=lr, method="wogm")
+    batches = _batches(task, batch_size, seed)
+    for _ in range(steps):
+        _, x, y = next(batches)
+        opt.zero_grad()
+        nn.functional.mse_loss(model(x), y).backward()
+        opt.step()
+    p = dict(model.named_parameters())[layer]
+    return p.detach().clone(), adam_direction(opt, p).clone()
+
+
+def train_supervised(
+    method: str = "m-wgm",
+    lam: float = 0.5,
+    zeta: float = 0.99,
+    steps: int = 400,
+    seed: int = 0,
+    *,
+    lr: float = 1e-2,
+    batch_size: int = 32,
+    eta_start: int = 2,
+    eta_repeat: int = 2,
+    placement: str = "update",
+    state: dict | None = None,
+    **gm_kwargs: object,
+) -> pd.DataFrame:
+    """Train the student on the teacher task with `GMAdam(method=...)`.
+
+    One iteration η is one epoch (``opt.end_iteration()`` after every
+    epoch), so `eta_start` and `eta_repeat` are in epochs.  Returns one row
+    per optimizer step with columns
+
+    - ``step``, ``epoch``, ``method``;
+    - ``loss`` (of the mini-batch, before the step), ``test_loss`` (after it);
+    - ``lam`` and ``eta`` after the step;
+    - ``update_abs_sum``: Σ|M_eff ∘ u| over the network (the paper's
+      "absolute sum of gradients" after the mask);
+    - ``active``: share of weights with M = 1 (the held mask for F-/U-WGM);
+      ``mean_momentum``: mean of M_ζ (the share of the update let through;
+      equals ``active`` without a momentum matrix);
+    - ``moved``: share of weights this step changed; ``masked_moved``:
+      share of the weights with M = 0 that it changed (NaN when none is
+      masked): 0 for F-/U-WGM with placement="update", not so with "grad".
+
+    Pass a dict as `state` to get the trained ``"model"`` and its
+    ``"optimizer"`` back in it (for the masks in ``optimizer.state``).
+    Further keyword arguments go to GMAdam (e.g. ``mask_init``, ``decision``).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if not isinstance(steps, int) or steps < 1:
+        raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
+    torch.set_num_threads(1)
+    task, model = make_task(seed), make_student(seed)
+    opt = GMAdam(
+        model.named_parameters(),
+        lr=lr,
+        method=method,
+        lam=lam,
+        zeta=zeta,
+        eta_start=eta_start,
+        eta_repeat=eta_repeat,
+        placement=placement,
+        **gm_kwargs,
+    )
+    params = [p for p in model.parameters()]
+    numel = sum(p.numel() for p in params)
+    batches = _batches(task, batch_size, seed)
+    rows = []
+    epoch = 0
+    for step in range(1, steps + 1):
+        batch_epoch, x, y = next(batches)
+        if batch_epoch != epoch:  # an epoch (one GM iteration) has ended
+            opt.end_iteration()
+            epoch = batch_epoch
+        before = [p.detach().clone() for p in params]
+        opt.zero_grad()
+        loss = nn.functional.mse_loss(model(x), y)
+        loss.backward()
+        opt.step()
+        with torch.no_grad():
+            test_loss = nn.functional.mse_loss(model(task.x_test), task.y_test)
+            changed = [p != b for p, b in zip(params, before, strict=True)]
+            moved = sum(int(c.sum()) for c in changed) / numel
+            masks = [opt.state[p].get("mask") for p in params]
+            masked = sum(int((m == 0).sum()) for m in masks if m is not None)
+            masked_moved = (
+                sum(
+                    int((c & (m == 0)).sum())
+                    for c, m in zip(changed, masks, strict=True)
+                    if m is not None
+                )
+                / masked
+                if masked
+                else float("nan")
+            )
+        meas = opt.measurements()
+        layers = meas["layers"]
+        rows.append(
+            {
+                "step": step,
+                "epoch": epoch,
+                "method": method,
+                "loss": loss.item(),
+                "test_loss": float(test_loss),
+                "lam": meas["lam"],
+                "eta": meas["eta"],
+                "update_abs_sum": meas["update_abs_sum"],
+                "active": sum(m["active_mask"] * m["numel"] for m in layers) / numel,
+                "mean_momentum": sum(m["mean_momentum"] * m["numel"] for m in layers)
+                / numel,
+                "moved": moved,
+                "masked_moved": masked_moved,
+            }
+        )
+    if state is not None:
+        state.update(model=model, optimizer=opt)
+    return pd.DataFrame(rows)
+
+
+def compare_methods(
+    methods: tuple[str, ...] = ("wogm", "f-wgm", "u-wgm", "m-wgm"),
+    **kwargs: object,
+) -> pd.DataFrame:
+    """`train_supervised` for each method with the same arguments, stacked."""
+    return pd.concat(
+        [train_supervised(m, **kwargs) for m in methods], ignore_index=True
+    )

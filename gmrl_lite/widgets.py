@@ -1,0 +1,196 @@
+"""ipywidgets helpers the notebooks share.
+
+`slider_explorer(render, sliders)` redraws a figure when a slider is
+released (the sliders should have ``continuous_update=False``).  Each figure
+is made once per slider position: positions are rounded to the slider's
+step and cached, so a revisited position answers at once.  The figure is
+shown as an inline PNG (image/png) in an `ipywidgets.Output` (the browser test looks for
+a slider labelled exactly ``λ`` and checks that the image changes with it).
+
+`live_button(run, total)` is a button that runs a short training with a
+tqdm progress bar and shows the figure it returns.
+
+A saved notebook does not keep widget output: draw the default result as a
+plain figure as well.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from collections import OrderedDict
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
+
+
+def lam_slider(value: float = 0.5, **kwargs: Any) -> widgets.FloatSlider:
+    """The λ slider every notebook uses (label exactly "λ")."""
+    options = dict(min=0.0, max=2.0, step=0.05, readout_format=".2f")
+    options.update(kwargs)
+    return widgets.FloatSlider(
+        value=value, description="λ", continuous_update=False, **options
+    )
+
+
+def zeta_slider(value: float = 0.99, **kwargs: Any) -> widgets.FloatSlider:
+    """The ζ slider every notebook uses (label exactly "ζ")."""
+    options = dict(min=0.9, max=0.999, step=0.001, readout_format=".3f")
+    options.update(kwargs)
+    return widgets.FloatSlider(
+        value=value, description="ζ", continuous_update=False, **options
+    )
+
+
+def figure_png(fig: Figure, dpi: int = 80) -> bytes:
+    """The figure as PNG bytes."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    return buffer.getvalue()
+
+
+def png_output(png: bytes) -> dict:
+    """A Jupyter display_data output holding the PNG (what an Output shows)."""
+    return {
+        "output_type": "display_data",
+        "data": {
+            "image/png": base64.b64encode(png).decode("ascii"),
+            "text/plain": "<Figure>",
+        },
+        "metadata": {},
+    }
+
+
+def _rounded(widget: widgets.Widget, value: Any) -> Any:
+    """A slider value rounded to the slider's step (so 0.30000000000000004
+    and 0.3 are one position); other values unchanged."""
+    step = getattr(widget, "step", None)
+    if isinstance(value, float) and step:
+        return round(round(value / step) * step, 10)
+    return value
+
+
+class SliderExplorer(widgets.VBox):
+    """Sliders over an Output that shows `render(**values)` for their values.
+
+    Attributes:
+        sliders: the sliders, by the keyword of `render` they set.
+        output: the Output holding the current image.
+        renders: how many figures `render` has made (cache misses).
+    """
+
+    def __init__(
+        self,
+        render: Callable[..., Figure],
+        sliders: Mapping[str, widgets.ValueWidget],
+        *,
+        cache_size: int = 256,
+        dpi: int = 80,
+    ) -> None:
+        self.render = render
+        self.sliders = dict(sliders)
+        self.output = widgets.Output()
+        self.cache_size = cache_size
+        self.dpi = dpi
+        self.renders = 0
+        self._cache: OrderedDict[tuple, tuple[Figure, bytes]] = OrderedDict()
+        for slider in self.sliders.values():
+            slider.observe(self._on_change, names="value")
+        controls = widgets.HBox(list(self.sliders.values()))
+        super().__init__([controls, self.output])
+        self.redraw()
+
+    def key(self, **values: Any) -> tuple:
+        """The cache key of slider values (missing ones: the current values)."""
+        merged = {name: s.value for name, s in self.sliders.items()}
+        merged.update(values)
+        return tuple(
+            (name, _rounded(self.sliders[name], merged[name])) for name in self.sliders
+        )
+
+    def _entry(self, key: tuple) -> tuple[Figure, bytes]:
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        fig = self.render(**dict(key))
+        self.renders += 1
+        entry = (fig, figure_png(fig, self.dpi))
+        plt.close(fig)
+        self._cache[key] = entry
+        if len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
+        return entry
+
+    def figure(self, **values: Any) -> Figure:
+        """The (cached) figure for these slider values."""
+        return self._entry(self.key(**values))[0]
+
+    def png(self, **values: Any) -> bytes:
+        """The (cached) PNG for these slider values."""
+        return self._entry(self.key(**values))[1]
+
+    def redraw(self) -> None:
+        """Show the image for the sliders' current values."""
+        # replacing the outputs in one assignment: no flicker, no kernel needed
+        self.output.outputs = (png_output(self.png()),)
+
+    def _on_change(self, change: dict) -> None:
+        self.redraw()
+
+
+def slider_explorer(
+    render: Callable[..., Figure],
+    sliders: Mapping[str, widgets.ValueWidget],
+    **kwargs: Any,
+) -> SliderExplorer:
+    """A cached explorer: `render(**{name: slider.value})` under the sliders.
+
+    Example:
+        >>> import matplotlib.pyplot as plt
+        >>> def render(lam):
+        ...     fig, ax = plt.subplots()
+        ...     ax.plot([0, 1], [0, lam])
+        ...     return fig
+        >>> box = slider_explorer(render, {"lam": lam_slider(0.5)})
+        >>> box.sliders["lam"].value = 1.0
+        >>> box.sliders["lam"].value = 0.5  # revisited: from the cache
+        >>> box.renders
+        2
+    """
+    return SliderExplorer(render, sliders, **kwargs)
+
+
+def live_button(
+    run: Callable[[Callable[[int], None]], Figure],
+    total: int,
+    *,
+    description: str = "train live",
+) -> widgets.VBox:
+    """A button that calls ``run(advance)`` with a tqdm progress bar of
+    `total` steps (``advance(n)`` moves it by n) and shows the returned
+    figure below.  The button is disabled while the run lasts."""
+    from tqdm.auto import tqdm
+
+    button = widgets.Button(description=description, icon="play")
+    output = widgets.Output()
+
+    def on_click(_: widgets.Button) -> None:
+        button.disabled = True
+        output.clear_output()
+        try:
+            with output:
+                bar = tqdm(total=total, desc=description)
+                fig = run(bar.update)
+                bar.close()
+            output.outputs = (*output.outputs, png_output(figure_png(fig)))
+            plt.close(fig)
+        finally:
+            button.disabled = False
+
+    button.on_click(on_click)
+    box = widgets.VBox([button, output])
+    box.button, box.output = button, output  # for tests and callers
+    return box

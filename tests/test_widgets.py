@@ -1,0 +1,114 @@
+"""The cached slider explorer and the live-training button."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("agg")
+
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+import pytest
+
+from gmrl_lite.plots import plot_curves, plot_mask_anatomy, plot_mask_with_curves
+from gmrl_lite.supervised import snapshot_layer, train_supervised
+from gmrl_lite.widgets import (
+    SliderExplorer,
+    lam_slider,
+    live_button,
+    slider_explorer,
+    zeta_slider,
+)
+
+
+def line_render(calls):
+    def render(lam, zeta=0.5):
+        calls.append((lam, zeta))
+        fig, ax = plt.subplots(figsize=(2, 2))
+        ax.plot([0, 1], [0, lam * zeta])
+        ax.set_ylim(0, 2)
+        return fig
+
+    return render
+
+
+def shown_png(box: SliderExplorer) -> bytes:
+    (out,) = box.output.outputs
+    return out["data"]["image/png"]
+
+
+def test_sliders_are_labelled_and_wait_for_release():
+    lam, zeta = lam_slider(), zeta_slider()
+    assert lam.description == "λ" and zeta.description == "ζ"
+    assert not lam.continuous_update and not zeta.continuous_update
+
+
+def test_explorer_redraws_for_a_new_lambda_and_caches_revisits():
+    calls = []
+    box = slider_explorer(
+        line_render(calls), {"lam": lam_slider(0.5), "zeta": zeta_slider(0.95)}
+    )
+    assert isinstance(box, widgets.VBox)
+    assert box.renders == 1 and len(box.output.outputs) == 1
+    first_fig, first_png = box.figure(), box.png()
+    box.sliders["lam"].value = 1.0
+    assert box.renders == 2
+    assert box.png() != first_png
+    assert box.png(lam=1.0) == box.png()
+    box.sliders["lam"].value = 0.5  # revisit: no new render, same figure
+    assert box.renders == 2
+    assert box.figure() is first_fig and box.png() == first_png
+    assert len(calls) == 2
+
+
+def test_positions_are_rounded_to_the_slider_step():
+    calls = []
+    box = slider_explorer(line_render(calls), {"lam": lam_slider(0.3)})
+    assert box.key(lam=0.1 + 0.2) == box.key(lam=0.3) == (("lam", 0.3),)
+    box.figure(lam=0.30000000000000004)
+    assert box.renders == 1
+
+
+def test_cache_size_bounds_memory():
+    box = SliderExplorer(line_render([]), {"lam": lam_slider(0.0)}, cache_size=2)
+    for lam in (0.5, 1.0, 1.5):
+        box.figure(lam=lam)
+    assert len(box._cache) == 2
+
+
+def test_live_button_runs_with_progress_and_shows_the_figure():
+    def run(advance):
+        for _ in range(5):
+            advance(1)
+        fig, ax = plt.subplots()
+        return fig
+
+    box = live_button(run, total=5)
+    box.button.click()
+    assert not box.button.disabled
+    assert any("image/png" in o.get("data", {}) for o in box.output.outputs)
+
+
+@pytest.fixture(scope="module")
+def layer():
+    return snapshot_layer(steps=30, seed=0)
+
+
+def test_plots_return_figures(layer):
+    from gmrl_lite.masks import (
+        Segments,
+        decision_matrix,
+        heaviside_mask,
+        segment_threshold,
+    )
+
+    w, u = layer
+    d = decision_matrix(u.reshape(-1), w.reshape(-1)).reshape(w.shape)
+    mu = segment_threshold(d.reshape(-1), Segments([d.numel()]))
+    m = heaviside_mask(d.reshape(-1), mu, 0.5).reshape(w.shape)
+    fig = plot_mask_anatomy(d, float(mu), m, 0.5, momentum=m * 0.5)
+    assert len(fig.axes) >= 4
+    df = train_supervised("m-wgm", steps=20)
+    assert len(plot_curves(df, "step", ["loss", "active"]).axes) == 2
+    assert plot_mask_with_curves(m, df).axes
+    plt.close("all")
