@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from gmrl_lite.optim import METHODS, GMAdam
 
@@ -592,9 +593,13 @@ class RunningMeanStd:
         self.count = 1e-4
 
     def update(self, x: np.ndarray) -> None:
-        if len(x) == 0:
+        n = x.shape[0]
+        if n == 0:
             return
-        batch_mean, batch_var, n = x.mean(axis=0), x.var(axis=0), x.shape[0]
+        if n == 1:  # one row (a single env): the same formula, without np.var's cost
+            batch_mean, batch_var = x[0], 0.0
+        else:
+            batch_mean, batch_var = x.mean(axis=0), x.var(axis=0)
         delta = batch_mean - self.mean
         total = self.count + n
         self.mean = self.mean + delta * n / total
@@ -631,7 +636,7 @@ class ObsNormalizer:
         if update:
             self.rms.update(obs)
         out = (obs - self.rms.mean) / np.sqrt(self.rms.var + 1e-8)
-        return np.clip(out, -self.clip, self.clip).astype(np.float32)
+        return np.minimum(np.maximum(out, -self.clip), self.clip).astype(np.float32)
 
 
 class RewardScaler:
@@ -651,7 +656,8 @@ class RewardScaler:
         self.ret = np.where(valid, self.ret * self.gamma + r, 0.0)
         self.rms.update(self.ret[valid])
         self.ret[done] = 0.0
-        return np.clip(r / np.sqrt(self.rms.var + 1e-8), -self.clip, self.clip)
+        scaled = r / np.sqrt(self.rms.var + 1e-8)
+        return np.minimum(np.maximum(scaled, -self.clip), self.clip)
 
 
 # -- network ---------------------------------------------------------------------------
@@ -671,6 +677,14 @@ def _mlp(
                 nn.init.orthogonal_(m.weight, gain)
                 nn.init.zeros_(m.bias)
     return nn.Sequential(*mods)
+
+
+def _sample_categorical(probs: torch.Tensor) -> torch.Tensor:
+    """One draw per row by inverting the CDF (cheaper than torch.multinomial
+    on small batches)."""
+    u = torch.rand(probs.shape[0], 1)
+    index = (probs.cumsum(-1) < u).sum(-1)
+    return index.clamp_(max=probs.shape[-1] - 1)
 
 
 class Agent(nn.Module):
@@ -695,22 +709,32 @@ class Agent(nn.Module):
         if continuous:
             self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
 
+    @staticmethod
+    def _forward(net: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+        """net(x) for Linear/Tanh stacks, without nn.Module's per-call overhead."""
+        layers = [m for m in net if isinstance(m, nn.Linear)]
+        for lin in layers[:-1]:
+            x = torch.tanh(F.linear(x, lin.weight, lin.bias))
+        last = layers[-1]
+        return F.linear(x, last.weight, last.bias)
+
     def value(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.critic(obs).squeeze(-1)
+        return self._forward(self.critic, obs).squeeze(-1)
 
     def act(self, obs: torch.Tensor, deterministic: bool = False):
         """(action, log-probability, value) for a batch of observations."""
-        out = self.actor(obs)
+        out = self._forward(self.actor, obs)
         if self.continuous:
-            std = self.log_std.exp()
-            action = out if deterministic else out + std * torch.randn_like(out)
-            logp = self._normal_logp(action, out)
+            noise = torch.zeros_like(out) if deterministic else torch.randn_like(out)
+            action = out + self.log_std.exp() * noise
+            # log N(action; out, std) with (action - out) / std = noise
+            logp = (-0.5 * noise.square() - self.log_std).sum(-1) - (
+                0.5 * self.LOG_2PI * out.shape[-1]
+            )
         else:
             logp_all = out.log_softmax(-1)
             action = (
-                out.argmax(-1)
-                if deterministic
-                else torch.multinomial(logp_all.exp(), 1).squeeze(-1)
+                out.argmax(-1) if deterministic else _sample_categorical(logp_all.exp())
             )
             logp = logp_all.gather(-1, action.unsqueeze(-1)).squeeze(-1)
         return action, logp, self.value(obs)
@@ -721,7 +745,7 @@ class Agent(nn.Module):
 
     def evaluate(self, obs: torch.Tensor, action: torch.Tensor):
         """(log-probability of `action`, entropy, value) under the current policy."""
-        out = self.actor(obs)
+        out = self._forward(self.actor, obs)
         if self.continuous:
             logp = self._normal_logp(action, out)
             entropy = (0.5 + 0.5 * self.LOG_2PI + self.log_std).sum().expand(len(obs))
@@ -767,6 +791,17 @@ def make_optimizer(cfg: Config, agent: Agent) -> GMAdam:
         rule=cfg.rule,
         eps=cfg.adam_eps,
     )
+
+
+@torch.no_grad()
+def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> torch.Tensor:
+    """PPO's global gradient clipping, as ``torch.nn.utils.clip_grad_norm_``
+    computes it (scale by min(1, max_norm / (‖g‖₂ + 1e-6))), without its
+    per-call dispatch overhead; returns the norm before clipping."""
+    grads = [p.grad for p in params if p.grad is not None]
+    norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+    torch._foreach_mul_(grads, (max_norm / (norm + 1e-6)).clamp_(max=1.0))
+    return norm
 
 
 # -- advantage ---------------------------------------------------------------------------
@@ -816,6 +851,8 @@ class Trainer:
         self.metrics: list[dict[str, Any]] = []
         self.evals: list[dict[str, Any]] = []
         self.episodes: list[tuple[int, float, int]] = []  # (step, return, length)
+        self.eval_seconds = 0.0
+        self.last_rollout: dict[str, np.ndarray] = {}  # the last rollout's arrays
 
     def train(self) -> dict[str, Any]:
         cfg, envs, agent, opt = self.cfg, self.envs, self.agent, self.optimizer
@@ -864,7 +901,7 @@ class Trainer:
             for t in range(T):
                 obs_buf[t] = next_obs
                 valid[t] = next_valid
-                with torch.no_grad():
+                with torch.inference_mode():
                     action, logp, value = agent.act(next_obs)
                 act_buf[t] = action
                 logp_buf[t] = logp
@@ -916,6 +953,7 @@ class Trainer:
             b_adv = torch.from_numpy(adv.reshape(-1)[idx])
             b_ret = torch.from_numpy(ret.reshape(-1)[idx])
             n = len(idx)
+            self.last_rollout = {"valid": valid, "done": done, "adv": adv, "ret": ret}
 
             # ---- update -----------------------------------------------------------
             stats = self._update(
@@ -932,8 +970,8 @@ class Trainer:
             row = {
                 "iteration": iteration,
                 "global_step": global_step,
-                "time": time.perf_counter() - start,
-                "sps": global_step / (time.perf_counter() - start),
+                "time": time.perf_counter() - start - self.eval_seconds,
+                "sps": global_step / (time.perf_counter() - start - self.eval_seconds),
                 "episodes": len(finished),
                 "episode_return": float(np.mean(finished))
                 if finished
@@ -965,6 +1003,7 @@ class Trainer:
             if self.progress is not None:
                 self.progress(row)
 
+        train_seconds = time.perf_counter() - start - self.eval_seconds
         final = self._evaluate(global_step)
         wall = time.perf_counter() - start
         envs.close()
@@ -977,7 +1016,8 @@ class Trainer:
             "steps": global_step,
             "iterations": cfg.num_iterations,
             "wall_seconds": wall,
-            "sps": global_step / wall,
+            "train_seconds": train_seconds,
+            "sps": global_step / train_seconds,
             "max_avg_return": best_avg if returns else None,
             "final_avg_return": float(np.mean(window)) if window else None,
             "final_eval_return": final["eval_return"],
@@ -990,15 +1030,19 @@ class Trainer:
     def _update(
         self, b_obs, b_act, b_logp, b_val, b_adv, b_ret, n, clip, use_clip, params
     ):
+        """K epochs of minibatch steps on one rollout; returns loss statistics.
+
+        Statistics stay tensors until the end of each epoch (one sync per
+        epoch, not per minibatch)."""
         cfg, agent, opt = self.cfg, self.agent, self.optimizer
         mb = cfg.minibatch_size
-        pg_l = v_l = ent_l = kl_v = 0.0
-        clipfracs: list[float] = []
-        grad_norm = 0.0
-        updates = 0
+        kl_v = 0.0
+        last: tuple = ()
+        clipfrac_sum, steps = torch.zeros(()), 0
+        grad_norm = torch.zeros(())
         for _epoch in range(cfg.update_epochs):
             perm = torch.randperm(n)
-            kl_sum = 0.0
+            kl_sum = torch.zeros(())
             kl_n = 0
             for s in range(0, n, mb):
                 j = perm[s : s + mb]
@@ -1016,7 +1060,8 @@ class Trainer:
                     pg_loss = (-adv * ratio).mean()
                 ret = b_ret[j]
                 if cfg.clip_vloss:
-                    v_clipped = b_val[j] + (value - b_val[j]).clamp(-clip, clip)
+                    old = b_val[j]
+                    v_clipped = old + (value - old).clamp(-clip, clip)
                     v_loss = torch.max(
                         (value - ret).square(), (v_clipped - ret).square()
                     ).mean()
@@ -1024,36 +1069,34 @@ class Trainer:
                     v_loss = (value - ret).square().mean()
                 ent = entropy.mean()
                 loss = pg_loss - cfg.ent_coef * ent + cfg.vf_coef * v_loss
-                opt.zero_grad(set_to_none=False)
+                opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if use_clip:
-                    grad_norm = float(
-                        nn.utils.clip_grad_norm_(
-                            params, cfg.max_grad_norm, foreach=True
-                        )
-                    )
+                    grad_norm = clip_grad_norm(params, cfg.max_grad_norm)
                 opt.step()
                 with torch.no_grad():
-                    kl = ((ratio - 1) - log_ratio).mean().item()
-                    clipfracs.append(((ratio - 1).abs() > clip).float().mean().item())
-                kl_sum += kl
+                    kl_sum += ((ratio - 1) - log_ratio).mean()
+                    clipfrac_sum += ((ratio - 1).abs() > clip).float().mean()
                 kl_n += 1
-                pg_l, v_l, ent_l = pg_loss.item(), v_loss.item(), ent.item()
-                updates += 1
-            kl_v = kl_sum / max(kl_n, 1)
+                steps += 1
+                last = (pg_loss, v_loss, ent)
+            kl_v = float(kl_sum) / max(kl_n, 1)
             if cfg.target_kl is not None and kl_v > cfg.target_kl:
                 break
+        pg_l, v_l, ent_l = (float(x.detach()) for x in last)
         return {
             "pg_loss": pg_l,
             "v_loss": v_l,
             "entropy": ent_l,
             "approx_kl": kl_v,
-            "clipfrac": float(np.mean(clipfracs)) if clipfracs else 0.0,
-            "grad_norm": grad_norm,
-            "updates": updates,
+            "clipfrac": float(clipfrac_sum) / max(steps, 1),
+            "grad_norm": float(grad_norm),
+            "updates": steps,
         }
 
     def _evaluate(self, step: int) -> dict[str, Any]:
+        """Evaluate now; its time is kept out of steps per second."""
+        t0 = time.perf_counter()
         returns = evaluate(
             self.agent,
             self.cfg,
@@ -1068,6 +1111,7 @@ class Trainer:
             "episodes": len(returns),
         }
         self.evals.append(row)
+        self.eval_seconds += time.perf_counter() - t0
         return row
 
     def checkpoint(self) -> dict[str, Any]:

@@ -1,0 +1,367 @@
+"""PPO: next-step autoreset, advantages, GM wiring, presets, run folder, CLI."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from gmrl_lite import ppo
+
+CHAIN = "GmrlTest/Chain-v0"
+
+
+class ChainEnv(gym.Env):
+    """Reward 1 per step; terminates after `length` steps; obs = steps taken."""
+
+    def __init__(self, length: int = 3, truncate: bool = False):
+        self.length, self.truncate = length, truncate
+        self.observation_space = gym.spaces.Box(0, 100, (1,), np.float32)
+        self.action_space = gym.spaces.Discrete(2)
+        self.t = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.array([0.0], np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        end = self.t >= self.length
+        obs = np.array([float(self.t)], np.float32)
+        return obs, 1.0, end and not self.truncate, end and self.truncate, {}
+
+
+if CHAIN not in gym.registry:
+    gym.register(CHAIN, entry_point=ChainEnv)
+
+
+def tiny(**kw):
+    base = dict(
+        env_id=CHAIN,
+        preset="none",
+        num_envs=2,
+        num_steps=8,
+        minibatch_size=8,
+        update_epochs=2,
+        total_timesteps=32,
+        eval_episodes=2,
+        hidden=8,
+    )
+    return ppo.make_config(**{**base, **kw})
+
+
+# -- advantages -------------------------------------------------------------------
+def brute_force_gae(rewards, values, next_value, term, done, valid, gamma, lam):
+    """Per-env, per-episode GAE written the slow way: split the rollout into
+    transitions, drop invalid steps, and sum the discounted TD errors."""
+    T, N = rewards.shape
+    adv = np.zeros_like(rewards)
+    for i in range(N):
+        for t in range(T):
+            if not valid[t, i]:
+                continue
+            total, k = 0.0, t
+            while True:
+                nv = next_value[i] if k == T - 1 else values[k + 1, i]
+                delta = rewards[k, i] + gamma * nv * (1 - term[k, i]) - values[k, i]
+                total += (gamma * lam) ** (k - t) * delta
+                if done[k, i] or k == T - 1:
+                    break
+                k += 1
+            adv[t, i] = total
+    return adv
+
+
+def test_gae_matches_brute_force_with_resets_and_truncation():
+    rng = np.random.default_rng(0)
+    T, N = 12, 3
+    rewards = rng.normal(size=(T, N)).astype(np.float32)
+    values = rng.normal(size=(T, N)).astype(np.float32)
+    next_value = rng.normal(size=N).astype(np.float32)
+    done = np.zeros((T, N), np.float32)
+    term = np.zeros((T, N), np.float32)
+    done[[2, 7], 0] = 1
+    term[2, 0] = 1  # env 0: a termination at 2, a truncation at 7
+    done[[4, 11], 1] = term[[4, 11], 1] = 1  # env 1: ends on the last step too
+    valid = np.ones((T, N), np.float32)
+    valid[1:][done[:-1] > 0] = 0  # the step after each end is the reset step
+    rewards[valid == 0] = 0.0
+    adv, ret = ppo.compute_gae(
+        rewards, values, next_value, term, done, valid, 0.99, 0.95
+    )
+    expected = brute_force_gae(
+        rewards, values, next_value, term, done, valid, 0.99, 0.95
+    )
+    np.testing.assert_allclose(adv, expected, rtol=1e-5, atol=1e-6)
+    assert np.all(adv[valid == 0] == 0)
+    np.testing.assert_allclose(ret, adv + values)
+
+
+def test_truncation_bootstraps_from_the_final_observation():
+    # one env, episode truncated at t=0; the obs stored at t=1 is the final obs
+    rewards = np.array([[1.0], [0.0]], np.float32)
+    values = np.array([[0.0], [5.0]], np.float32)  # V(final obs) = 5
+    done = np.array([[1.0], [0.0]], np.float32)
+    valid = np.array([[1.0], [0.0]], np.float32)
+    for term, target in ((0.0, 1.0 + 0.5 * 5.0), (1.0, 1.0)):
+        t = np.array([[term], [0.0]], np.float32)
+        adv, _ = ppo.compute_gae(
+            rewards, values, np.zeros(1, np.float32), t, done, valid, 0.5, 0.9
+        )
+        assert adv[0, 0] == pytest.approx(target)
+        assert adv[1, 0] == 0
+
+
+# -- the rollout on a real Gymnasium 1.x vector env ------------------------------------
+@pytest.mark.parametrize("truncate", [False, True])
+def test_no_transition_crosses_a_reset(truncate):
+    gym.registry[CHAIN].kwargs = {"truncate": truncate}
+    try:
+        cfg = tiny(total_timesteps=16)
+        trainer = ppo.Trainer(cfg)
+        summary = trainer.train()
+    finally:
+        gym.registry[CHAIN].kwargs = {}
+    roll = trainer.last_rollout
+    # episodes of 3 steps, then one reset step: valid = 1,1,1,0,1,1,1,0
+    expected = np.array([1, 1, 1, 0, 1, 1, 1, 0], np.float32)
+    np.testing.assert_array_equal(roll["valid"][:, 0], expected)
+    np.testing.assert_array_equal(roll["valid"][:, 1], expected)
+    assert np.all(roll["adv"][roll["valid"] == 0] == 0)
+    # every episode the trainer saw had 3 steps and return 3: none was cut
+    assert trainer.episodes and all(r == 3.0 and n == 3 for _, r, n in trainer.episodes)
+    # the mean reward per step AM-WGM would receive excludes the reset steps
+    assert all(row["mean_reward"] == 1.0 for row in trainer.metrics)
+    assert trainer.metrics[-1]["valid_fraction"] == 0.75
+    assert summary["final_eval_return"] == 3.0
+
+
+def test_am_wgm_gets_each_iterations_mean_reward():
+    cfg = tiny(method="am-wgm", eta_start=1, eta_repeat=1, alpha=0.1, lam=0.5)
+    trainer = ppo.Trainer(cfg)
+    trainer.train()
+    st = trainer.optimizer.param_groups[0]["gm_state"]
+    assert st["eta"] == cfg.num_iterations == 2
+    # first point sets the reference; the second: reward 1.0 >= 1.0 -> lam - alpha
+    assert st["lam_updates"] == 1
+    assert trainer.optimizer.param_groups[0]["lam"] == pytest.approx(0.4)
+    assert [row["lam"] for row in trainer.metrics] == pytest.approx([0.5, 0.4])
+
+
+# -- GM wiring -------------------------------------------------------------------------
+def test_global_clipping_only_for_wogm_by_default():
+    assert tiny(method="wogm").uses_global_clip
+    assert not tiny(method="m-wgm").uses_global_clip
+    assert not tiny(method="am-wgm").uses_global_clip
+    assert tiny(method="m-wgm", global_clip="on").uses_global_clip
+    assert not tiny(method="wogm", global_clip="off").uses_global_clip
+
+
+def test_clip_grad_norm_equals_torch():
+    torch.manual_seed(0)
+    a = [torch.nn.Parameter(torch.randn(5, 3)), torch.nn.Parameter(torch.randn(4))]
+    b = [torch.nn.Parameter(p.detach().clone()) for p in a]
+    for ps in (a, b):
+        (sum((p**2).sum() for p in ps) * 3).backward()
+    n1 = ppo.clip_grad_norm(a, 0.5)
+    n2 = torch.nn.utils.clip_grad_norm_(b, 0.5)
+    assert torch.allclose(n1, n2)
+    for p, q in zip(a, b, strict=True):
+        assert torch.allclose(p.grad, q.grad, atol=1e-7)
+
+
+def test_wogm_trainer_is_plain_adam_with_clipping():
+    """The wogm optimizer steps exactly as torch.optim.Adam(eps=adam_eps)."""
+    cfg = tiny(method="wogm")
+    torch.manual_seed(0)
+    agent = ppo.Agent(3, 2, False, 8)
+    twin = ppo.Agent(3, 2, False, 8)
+    twin.load_state_dict(agent.state_dict())
+    gm = ppo.make_optimizer(cfg, agent)
+    adam = torch.optim.Adam(twin.parameters(), lr=cfg.learning_rate, eps=cfg.adam_eps)
+    x = torch.randn(16, 3)
+    for _ in range(3):
+        for net, opt in ((agent, gm), (twin, adam)):
+            opt.zero_grad()
+            logp, ent, v = net.evaluate(x, torch.zeros(16))
+            (v.square().mean() - logp.mean()).backward()
+            ppo.clip_grad_norm(list(net.parameters()), 0.5)
+            opt.step()
+    for p, q in zip(agent.parameters(), twin.parameters(), strict=True):
+        assert torch.equal(p, q)
+
+
+def test_continuous_logp_matches_torch_normal():
+    torch.manual_seed(0)
+    agent = ppo.Agent(4, 2, True, 8, log_std_init=-0.5)
+    obs = torch.randn(6, 4)
+    action, logp, _ = agent.act(obs)
+    mean = agent._forward(agent.actor, obs)
+    dist = torch.distributions.Normal(mean, agent.log_std.exp())
+    assert torch.allclose(logp, dist.log_prob(action).sum(-1), atol=1e-5)
+    logp2, ent, _ = agent.evaluate(obs, action)
+    assert torch.allclose(logp2, logp, atol=1e-5)
+    assert torch.allclose(ent, dist.entropy().sum(-1), atol=1e-5)
+
+
+def test_categorical_sampling_frequencies():
+    torch.manual_seed(0)
+    probs = torch.tensor([[0.1, 0.6, 0.3]]).expand(20_000, 3)
+    counts = torch.bincount(ppo._sample_categorical(probs), minlength=3) / 20_000
+    assert torch.allclose(counts, torch.tensor([0.1, 0.6, 0.3]), atol=0.015)
+
+
+def test_running_mean_std_single_rows_equal_batch():
+    rng = np.random.default_rng(1)
+    x = rng.normal(3, 2, size=(50, 4))
+    a, b = ppo.RunningMeanStd((4,)), ppo.RunningMeanStd((4,))
+    a.update(x)
+    for row in x:
+        b.update(row[None])
+    np.testing.assert_allclose(a.mean, b.mean, rtol=1e-10)
+    np.testing.assert_allclose(a.var, b.var, rtol=1e-10)
+
+
+# -- presets ----------------------------------------------------------------------------
+def test_paper_presets():
+    w = ppo.make_config(env_id="HalfCheetah-v5", method="wogm")
+    g = ppo.make_config(env_id="HalfCheetah-v5", method="am-wgm")
+    assert (w.learning_rate, w.hidden, w.update_epochs) == (2.5e-4, 64, 4)
+    assert (g.learning_rate, g.hidden, g.update_epochs) == (3e-4, 96, 5)
+    assert (g.zeta, g.lam, g.mask_init, g.alpha, g.eta_start, g.eta_repeat) == (
+        0.99,
+        0.5,
+        1.0,
+        0.05,
+        150,
+        50,
+    )
+    assert w.norm_obs and w.norm_reward and w.clip_actions
+    assert w.uses_global_clip and not g.uses_global_clip
+    a = ppo.make_config(env_id="ALE/Solaris-v5", method="m-wgm")
+    assert (a.learning_rate, a.hidden, a.zeta, a.mask_init) == (4e-4, 96, 0.999, 0.0)
+    assert (a.alpha, a.eta_start, a.eta_repeat, a.frameskip) == (0.1, 2000, 1000, 1)
+    aw = ppo.make_config(env_id="ALE/Solaris-v5", method="wogm")
+    assert (aw.learning_rate, aw.hidden) == (2.5e-4, 64)
+    z = ppo.make_config(env_id="Ant-v5", method="m-wgm", preset="mujoco-paper-zeta9995")
+    assert z.zeta == 0.9995
+    c = ppo.make_config(env_id="CartPole-v1")
+    assert (c.num_envs, c.num_steps, c.update_epochs, c.gamma) == (8, 32, 20, 0.98)
+    # explicit values win over the preset
+    assert ppo.make_config(env_id="Ant-v5", method="m-wgm", zeta=0.5).zeta == 0.5
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ({"method": "sgd"}, "method must be one of"),
+        ({"env_id": "NoSuchEnv-v0"}, "env_id must be a registered Gymnasium id"),
+        ({"preset": "fast"}, "preset must be one of"),
+        ({"gamma": 1.5}, "gamma must be a number in [0, 1]"),
+        ({"num_envs": 0}, "num_envs must be an integer >= 1"),
+        ({"zeta": 1.0}, "zeta must be a number in [0, 1)"),
+        ({"global_clip": "yes"}, "global_clip must be one of"),
+        ({"colour": 1}, "unknown setting 'colour'"),
+    ],
+)
+def test_bad_settings_fail_naming_what_is_allowed(bad, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        ppo.make_config(**{"env_id": "CartPole-v1", **bad})
+
+
+# -- run folder and CLI -------------------------------------------------------------------
+def test_cli_writes_a_complete_run_folder(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = ppo.main(
+        ["CartPole-v1", "--method", "m-wgm", "--seed", "3", "--steps", "512"]
+        + ["--out", str(out), "--eval-episodes", "2", "--quiet"]
+    )
+    assert code == 0
+    names = {p.name for p in out.iterdir()}
+    assert names == {
+        "config.json",
+        "metrics.csv",
+        "evals.csv",
+        "episodes.csv",
+        "summary.json",
+        "model.pt",
+    }
+    assert not (tmp_path / "run.partial").exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["method"] == "m-wgm" and summary["seed"] == 3
+    assert summary["steps"] == 512
+    config = json.loads((out / "config.json").read_text())
+    assert config["preset"] == "cartpole" and config["eval_episodes"] == 2
+    ckpt = torch.load(out / "model.pt", weights_only=True)
+    assert "actor.0.weight" in ckpt["model"]
+    agent, cfg, norm = ppo.load_agent(out)
+    assert cfg.method == "m-wgm"
+    returns = ppo.evaluate(agent, cfg, norm, 2, seed=10_003)
+    # the saved agent and statistics reproduce the trainer's final evaluation
+    assert np.mean(returns) == pytest.approx(summary["final_eval_return"])
+    # a finished run is kept unless --force
+    assert ppo.main(["CartPole-v1", "--steps", "512", "--out", str(out)]) == 2
+    assert "finished run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["CartPole-v1", "--method", "adamw"], "method must be one of"),
+        (["CartPole-v1", "--seed", "x"], "seed must be an integer"),
+        (["CartPole-v1", "--steps", "many"], "steps must be an integer"),
+        (["CartPole-v1", "--norm-obs", "maybe"], "--norm-obs: expected true or false"),
+        (["Nope-v9"], "env_id must be a registered Gymnasium id"),
+    ],
+)
+def test_cli_bad_arguments_fail_at_once_and_write_nothing(
+    argv, message, tmp_path, capsys
+):
+    out = tmp_path / "run"
+    assert ppo.main([*argv, "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_mujoco_continuous_run(tmp_path):
+    cfg = ppo.make_config(
+        env_id="InvertedDoublePendulum-v5",
+        method="am-wgm",
+        total_timesteps=256,
+        num_steps=128,
+        minibatch_size=64,
+        eval_episodes=2,
+        eta_start=0,
+        eta_repeat=1,
+    )
+    s = ppo.run(cfg, tmp_path / "idp")
+    assert s["steps"] == 256 and s["iterations"] == 2
+    assert np.isfinite(s["final_eval_return"]) and s["final_eval_return"] > 0
+    agent, cfg2, norm = ppo.load_agent(tmp_path / "idp")
+    assert agent.continuous and cfg2.norm_obs
+    assert norm.rms.count > 256  # the statistics were saved with the model
+    assert s["metrics"][-1]["lam"] <= 0.5
+
+
+def test_atari_ram_run():
+    pytest.importorskip("ale_py")
+    cfg = ppo.make_config(
+        env_id="ALE/Solaris-v5",
+        method="m-wgm",
+        num_envs=2,
+        num_steps=16,
+        minibatch_size=16,
+        total_timesteps=64,
+        eval_episodes=1,
+        max_episode_steps=50,
+    )
+    assert cfg.frameskip == 1 and cfg.obs_scale == pytest.approx(1 / 255)
+    s = ppo.run(cfg)
+    assert s["steps"] == 64
+    assert "active_momentum" in s["metrics"][-1]
+    assert 0 <= s["metrics"][-1]["mean_momentum"] <= 1
