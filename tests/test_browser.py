@@ -1,0 +1,196 @@
+"""The course in a real browser: JupyterLab driven by headless Chromium.
+
+Papermill runs every notebook (tests/test_notebooks.py) but never renders a
+widget.  Here each notebook, with its CI budget injected by papermill
+(`prepare_only`, nothing executed), is opened in JupyterLab served from this
+environment on loopback; Run > Run All Cells is clicked; when the kernel is
+idle no error may be shown (a traceback in a cell or in a widget's Output, a
+widget that failed to render).  In every notebook with a slider labelled `λ`
+each such slider is moved with the keyboard and the plot of its view (the
+inline PNG in the same cell) must change.  Notebooks whose map entry
+(gmrl_lite.course.COURSE_MAP) lists a λ widget must have such a slider.
+
+Two self-tests on generated notebooks show the harness can fail: it sees a
+slider's plot change, and it sees an error inside a widget's Output.
+
+Screenshots go to test-artifacts/browser/.  All tests share one JupyterLab
+server and one Chromium (xdist group "browser").  Without Chromium they skip,
+saying how to install it; `make test` installs it when run as root.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+from browser_support import (
+    ROOT,
+    LabServer,
+    Notebook,
+    chromium_or_skip,
+    launch_browser,
+    prepare_notebooks,
+    write_notebook,
+)
+
+from gmrl_lite.course import COURSE_MAP, course_notebooks, notebook_number
+
+pytestmark = [pytest.mark.xdist_group("browser"), pytest.mark.slow]
+
+NOTEBOOKS = course_notebooks(ROOT / "notebooks")
+WITH_LAMBDA_WIDGET = {e.number for e in COURSE_MAP if "λ" in e.widgets}
+
+SLIDER_NB = [
+    ("markdown", "# self-test: a λ slider over a plot"),
+    ("code", "offset = 0.0"),
+    (
+        "code",
+        "import ipywidgets as w\n"
+        "import matplotlib.pyplot as plt\n"
+        "import numpy as np\n"
+        "from IPython.display import display\n"
+        "\n"
+        "def view(lam=0.5, zeta=0.9):\n"
+        "    x = np.linspace(0, 1, 50)\n"
+        "    fig, ax = plt.subplots(figsize=(3, 2))\n"
+        "    ax.plot(x, (x > lam * zeta + offset).astype(float))\n"
+        "    ax.set_title(f'λ = {lam:.2f}')\n"
+        "    plt.show()\n"
+        "\n"
+        "display(w.interactive(\n"
+        "    view,\n"
+        "    lam=w.FloatSlider(0.5, min=0, max=2, step=0.1, description='λ', continuous_update=False),\n"
+        "    zeta=w.FloatSlider(0.9, min=0, max=0.99, step=0.01, description='ζ', continuous_update=False),\n"
+        "))",
+    ),
+]
+
+ERROR_NB = [
+    ("markdown", "# self-test: an error inside a widget's Output"),
+    ("code", "x = 1"),
+    ("code", "import warnings\nwarnings.warn('a warning is not an error')"),
+    (
+        "code",
+        "import ipywidgets as w\n"
+        "out = w.Output()\n"
+        "with out:\n"
+        "    raise ValueError('raised inside an Output widget')\n"
+        "out",
+    ),
+    ("code", "print('the cell after runs')"),
+]
+
+
+@pytest.fixture(scope="module")
+def lab():
+    """One JupyterLab server over copies of the notebooks with their CI budgets."""
+    chromium = chromium_or_skip()
+    scratch = Path(tempfile.mkdtemp(prefix="gmrl-browser-"))
+    served = scratch / "root"
+    served.mkdir()
+    copies = prepare_notebooks(NOTEBOOKS, served)
+    selftest = served / "selftest"
+    selftest.mkdir()
+    copies["selftest_slider"] = write_notebook(
+        selftest / "slider.ipynb", SLIDER_NB
+    ).relative_to(served)
+    copies["selftest_error"] = write_notebook(
+        selftest / "error.ipynb", ERROR_NB
+    ).relative_to(served)
+    server = LabServer(served, scratch).start()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        context = launch_browser(playwright, chromium, scratch / "chromium-profile")
+        try:
+            yield server, context, copies
+        finally:
+            context.close()
+            server.stop()
+    shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _open_and_run(lab, name: str) -> tuple[Notebook, dict]:
+    server, context, copies = lab
+    page = context.new_page()
+    notebook = Notebook(page, name)
+    notebook.open(server.url(copies[name]))
+    summary = notebook.run_all()
+    return notebook, summary
+
+
+def _close(lab, notebook: Notebook) -> None:
+    server = lab[0]
+    notebook.page.close()
+    server.shutdown_kernels()
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_runs_in_jupyterlab(lab, nb: Path):
+    notebook, summary = _open_and_run(lab, nb.stem)
+    try:
+        shown = notebook.shown_errors()
+        if shown:
+            notebook.page.locator(".jp-OutputArea-output").filter(
+                has_text="Traceback"
+            ).first.scroll_into_view_if_needed()
+        notebook.screenshot("run")
+        assert not summary["model_errors"], f"{nb.name}: {summary['model_errors']}"
+        assert not shown, f"{nb.name} shows errors in JupyterLab:\n" + "\n\n".join(
+            shown
+        )
+        assert summary["executed"] == summary["cells"], (
+            f"{nb.name}: only {summary['executed']} of {summary['cells']} code cells ran"
+        )
+
+        sliders = notebook.sliders("λ")
+        count = sliders.count()
+        if notebook_number(nb) in WITH_LAMBDA_WIDGET:
+            assert count > 0, (
+                f"{nb.name}: the course map promises a λ widget, but no slider labelled "
+                "'λ' is shown"
+            )
+        for i in range(count):
+            moved = notebook.move_slider(i, "λ")
+            assert moved["value_after"] != moved["value_before"], (
+                f"{nb.name}: λ slider {i} did not move"
+            )
+            assert moved["changed"], (
+                f"{nb.name}: λ slider {i} moved {moved['value_before']} -> "
+                f"{moved['value_after']} but its plot did not change"
+            )
+        notebook.screenshot("after-sliders")
+        shown = notebook.shown_errors()
+        assert not shown, f"{nb.name}: moving λ shows errors:\n" + "\n\n".join(shown)
+    finally:
+        _close(lab, notebook)
+
+
+def test_harness_sees_a_slider_change_its_plot(lab):
+    notebook, summary = _open_and_run(lab, "selftest_slider")
+    try:
+        assert summary["executed"] == summary["cells"] == 2
+        assert notebook.shown_errors() == []
+        assert notebook.sliders("λ").count() == 1
+        assert notebook.sliders("ζ").count() == 1
+        moved = notebook.move_slider(0, "λ")
+        assert (moved["value_before"], moved["value_after"]) == ("0.50", "0.60")
+        assert moved["changed"] and moved["after"][0].startswith(
+            "data:image/png;base64,"
+        )
+    finally:
+        _close(lab, notebook)
+
+
+def test_harness_sees_an_error_in_a_widget_output(lab):
+    notebook, summary = _open_and_run(lab, "selftest_error")
+    try:
+        notebook.screenshot("run")
+        shown = notebook.shown_errors()
+        assert len(shown) == 1 and "raised inside an Output widget" in shown[0], shown
+        assert summary["model_errors"] == []  # the kernel's reply was fine
+        assert summary["executed"] == summary["cells"]
+    finally:
+        _close(lab, notebook)
