@@ -1,0 +1,427 @@
+"""What the PPO studies share: a resumable grid of runs, compact results
+under ``data/<study>/``, provenance, and the statistics (IQM, bootstrap CIs).
+
+Each finished run leaves ``data/<study>/runs/<env>__<method>__s<seed>.json``
+(its summary, a thinned learning curve and its evaluations; no pickle); a
+run whose file exists is skipped, so an interrupted study resumes where it
+stopped.  Full run folders (model, every iteration) go to ``runs/<study>/``,
+which is not committed.  After every run the aggregates are rebuilt:
+
+* ``summary.csv``: one row per run (both metrics, wall time, final λ);
+* ``curves.csv``: the thinned curves (global step, moving-average training
+  return, λ, mean M_ζ);
+* ``table.csv``: per env and method, IQM and 95 % bootstrap CI of the
+  paper's metric (``max_avg_return``: the maximum over training of the moving
+  average of training-episode returns) and of ``final_eval_return`` (the
+  deterministic policy after training, 10 episodes);
+* ``PROVENANCE.json``: command, package version, git commit, date, budget.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as dt
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data"
+METRICS = ("max_avg_return", "final_eval_return")
+CURVE_POINTS = 60
+
+
+def iqm(x: Sequence[float]) -> float:
+    """Interquartile mean: the mean of the middle 50 % (scipy's trim_mean 0.25)."""
+    from scipy.stats import trim_mean
+
+    return float(trim_mean(np.asarray(x, float), 0.25))
+
+
+def bootstrap_ci(
+    x: Sequence[float], stat: str = "iqm", level: float = 0.95, seed: int = 0
+) -> tuple[float, float]:
+    """Percentile bootstrap CI (scipy.stats.bootstrap) of the IQM or the mean."""
+    from scipy.stats import bootstrap
+
+    x = np.asarray(x, float)
+    if len(x) < 2 or np.all(x == x[0]):
+        return float(x.mean()), float(x.mean())
+    fn = (lambda a, axis: _trim(a, axis)) if stat == "iqm" else np.mean
+    res = bootstrap(
+        (x,),
+        fn,
+        confidence_level=level,
+        n_resamples=2000,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def _trim(a: np.ndarray, axis: int) -> np.ndarray:
+    from scipy.stats import trim_mean
+
+    return trim_mean(a, 0.25, axis=axis)
+
+
+def run_name(env_id: str, method: str, seed: int) -> str:
+    return f"{env_id.replace('/', '_')}__{method}__s{seed}"
+
+
+def _thin(rows: list[dict[str, Any]], keys: Sequence[str], points: int) -> list[dict]:
+    if len(rows) > points:
+        idx = np.unique(np.linspace(0, len(rows) - 1, points).round().astype(int))
+        rows = [rows[i] for i in idx]
+    return [{k: _round(r.get(k)) for k in keys if k in r} for r in rows]
+
+
+def _round(v: Any) -> Any:
+    if isinstance(v, float):
+        return None if not np.isfinite(v) else float(f"{v:.6g}")
+    return v
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def git_commit() -> str | None:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+class Study:
+    """A grid env × method × seed with one step budget per env."""
+
+    def __init__(
+        self,
+        name: str,
+        envs: Sequence[str],
+        methods: Sequence[str],
+        seeds: Sequence[int],
+        steps: dict[str, int],
+        budget: str,
+        overrides: dict[str, Any] | None = None,
+        out: Path | None = None,
+        runs_dir: Path | None = None,
+    ) -> None:
+        self.name, self.envs, self.methods, self.seeds = name, envs, methods, seeds
+        self.steps, self.budget = steps, budget
+        self.overrides = overrides or {}
+        self.out = Path(out) if out else DATA / name
+        self.runs_dir = Path(runs_dir) if runs_dir else ROOT / "runs" / name
+
+    def grid(self) -> list[tuple[str, str, int]]:
+        # seeds outermost: a partial study covers every env and method evenly
+        return [(e, m, s) for s in self.seeds for e in self.envs for m in self.methods]
+
+    def result_path(self, env_id: str, method: str, seed: int) -> Path:
+        return self.out / "runs" / f"{run_name(env_id, method, seed)}.json"
+
+    def run_one(self, env_id: str, method: str, seed: int) -> dict[str, Any]:
+        from gmrl_lite import ppo
+
+        cfg = ppo.make_config(
+            env_id=env_id,
+            method=method,
+            seed=seed,
+            total_timesteps=self.steps[env_id],
+            **self.overrides,
+        )
+        folder = self.runs_dir / run_name(env_id, method, seed)
+        s = ppo.run(cfg, folder)
+        keys = ("global_step", "avg_return", "episode_return", "lam", "mean_momentum")
+        result = {
+            "summary": {
+                k: _round(v) for k, v in s.items() if k not in ("metrics", "evals")
+            },
+            "budget": self.budget,
+            "curve": _thin(s["metrics"], keys, CURVE_POINTS),
+            "evals": [
+                {
+                    "global_step": e["global_step"],
+                    "eval_return": _round(e["eval_return"]),
+                }
+                for e in s["evals"]
+            ],
+        }
+        return result
+
+    def run(self, command: str, log=print) -> int:
+        """Run every missing cell of the grid; rebuild the aggregates after each."""
+        (self.out / "runs").mkdir(parents=True, exist_ok=True)
+        todo = [g for g in self.grid() if not self.result_path(*g).exists()]
+        log(
+            f"study {self.name} ({self.budget}): {len(self.grid()) - len(todo)} of "
+            f"{len(self.grid())} runs done, {len(todo)} to run",
+        )
+        self.write_provenance(command)
+        for k, (env_id, method, seed) in enumerate(todo, 1):
+            t0 = time.perf_counter()
+            result = self.run_one(env_id, method, seed)
+            _write_atomic(self.result_path(env_id, method, seed), json.dumps(result))
+            s = result["summary"]
+            log(
+                f"[{k}/{len(todo)}] {env_id} {method} seed {seed}: "
+                f"max avg {s['max_avg_return']}, final eval {s['final_eval_return']} "
+                f"({time.perf_counter() - t0:.0f} s)",
+            )
+            self.aggregate()
+            self.write_provenance(command)
+        self.aggregate()
+        return 0
+
+    def results(self) -> list[dict[str, Any]]:
+        out = []
+        for path in sorted((self.out / "runs").glob("*.json")):
+            out.append(json.loads(path.read_text()))
+        return out
+
+    def aggregate(self) -> None:
+        results = self.results()
+        if not results:
+            return
+        rows = []
+        for r in results:
+            s = r["summary"]
+            rows.append(
+                {
+                    "env_id": s["env_id"],
+                    "method": s["method"],
+                    "seed": s["seed"],
+                    "steps": s["steps"],
+                    "budget": r.get("budget"),
+                    "max_avg_return": s["max_avg_return"],
+                    "final_eval_return": s["final_eval_return"],
+                    "best_eval_return": s.get("best_eval_return"),
+                    "final_lam": s.get("final_lam"),
+                    "train_seconds": s.get("train_seconds"),
+                    "sps": s.get("sps"),
+                }
+            )
+        _write_csv(self.out / "summary.csv", rows)
+        curves = [
+            {
+                "env_id": r["summary"]["env_id"],
+                "method": r["summary"]["method"],
+                "seed": r["summary"]["seed"],
+                **c,
+            }
+            for r in results
+            for c in r["curve"]
+        ]
+        _write_csv(self.out / "curves.csv", curves)
+        evals = [
+            {
+                "env_id": r["summary"]["env_id"],
+                "method": r["summary"]["method"],
+                "seed": r["summary"]["seed"],
+                **e,
+            }
+            for r in results
+            for e in r["evals"]
+        ]
+        _write_csv(self.out / "evals.csv", evals)
+        _write_csv(self.out / "table.csv", table(rows))
+
+    def write_provenance(self, command: str) -> None:
+        import gmrl_lite
+
+        prov = {
+            "study": self.name,
+            "command": command,
+            "budget": self.budget,
+            "steps_per_env": self.steps,
+            "envs": list(self.envs),
+            "methods": list(self.methods),
+            "seeds": list(self.seeds),
+            "overrides": self.overrides,
+            "runs_done": len(list((self.out / "runs").glob("*.json"))),
+            "runs_planned": len(self.grid()),
+            "package_version": gmrl_lite.__version__,
+            "git_commit": git_commit(),
+            "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+            "python": sys.version.split()[0],
+            "metrics": {
+                "max_avg_return": "the paper's metric: maximum over training of the "
+                "moving average (last 100 training episodes) of episode returns",
+                "final_eval_return": "mean return of 10 (Atari: 3) deterministic "
+                "evaluation episodes after training, normalisation frozen",
+            },
+        }
+        _write_atomic(self.out / "PROVENANCE.json", json.dumps(prov, indent=1))
+
+
+def table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per env and method: n, mean ± std, IQM with 95 % bootstrap CI, both metrics."""
+    out = []
+    keys = sorted({(r["env_id"], r["method"]) for r in rows})
+    for env_id, method in keys:
+        sel = [r for r in rows if r["env_id"] == env_id and r["method"] == method]
+        entry: dict[str, Any] = {"env_id": env_id, "method": method, "n": len(sel)}
+        for m in METRICS:
+            x = [float(r[m]) for r in sel if r[m] is not None]
+            if not x:
+                continue
+            lo, hi = bootstrap_ci(x)
+            entry.update(
+                {
+                    f"{m}_mean": _round(float(np.mean(x))),
+                    f"{m}_std": _round(float(np.std(x, ddof=1)) if len(x) > 1 else 0.0),
+                    f"{m}_iqm": _round(iqm(x)),
+                    f"{m}_ci_low": _round(lo),
+                    f"{m}_ci_high": _round(hi),
+                }
+            )
+        out.append(entry)
+    return out
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+def percent_change(rows: list[dict[str, Any]], metric: str = "max_avg_return"):
+    """{env: {method: % change of the mean over WOGM's mean}} (the paper's charts)."""
+    out: dict[str, dict[str, float]] = {}
+    for env_id in sorted({r["env_id"] for r in rows}):
+        base = [
+            float(r[metric])
+            for r in rows
+            if r["env_id"] == env_id and r["method"] == "wogm"
+        ]
+        if not base or np.mean(base) == 0:
+            continue
+        b = float(np.mean(base))
+        for method in ("m-wgm", "am-wgm"):
+            x = [
+                float(r[metric])
+                for r in rows
+                if r["env_id"] == env_id and r["method"] == method
+            ]
+            if x:
+                out.setdefault(env_id, {})[method] = (
+                    100 * (float(np.mean(x)) - b) / abs(b)
+                )
+    return out
+
+
+def read_csv(path: Path) -> list[dict[str, Any]]:
+    """Rows of a study CSV with numbers parsed (empty cells become None)."""
+    rows = []
+    with Path(path).open() as f:
+        for r in csv.DictReader(f):
+            rows.append({k: _parse(v) for k, v in r.items()})
+    return rows
+
+
+def _parse(v: str) -> Any:
+    if v == "":
+        return None
+    try:
+        f = float(v)
+    except ValueError:
+        return v
+    return int(f) if f.is_integer() and "." not in v and "e" not in v.lower() else f
+
+
+def study_main(
+    name: str,
+    budgets: dict[str, dict[str, Any]],
+    default_budget: str,
+    argv: list[str] | None,
+    doc: str,
+) -> int:
+    """The shared command line of `python -m gmrl_lite study <name>`."""
+    p = argparse.ArgumentParser(
+        prog=f"python -m gmrl_lite study {name}", description=doc
+    )
+    p.add_argument(
+        "--budget", default=default_budget, help=f"one of {', '.join(budgets)}"
+    )
+    p.add_argument("--seeds", type=int, default=None, help="number of seeds (1..n)")
+    p.add_argument("--steps", type=int, default=None, help="steps per run (all envs)")
+    p.add_argument("--envs", default=None, help="comma list of env ids")
+    p.add_argument("--methods", default=None, help="comma list of methods")
+    p.add_argument("--out", default=None, help=f"results folder (default data/{name})")
+    p.add_argument(
+        "--runs-dir", default=None, help=f"run folders (default runs/{name})"
+    )
+    args = p.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.budget not in budgets:
+        print(
+            f"error: --budget must be one of {list(budgets)}, got {args.budget!r}",
+            file=sys.stderr,
+        )
+        return 2
+    b = budgets[args.budget]
+    envs = args.envs.split(",") if args.envs else list(b["envs"])
+    methods = args.methods.split(",") if args.methods else list(b["methods"])
+    from gmrl_lite.optim import METHODS
+
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        print(
+            f"error: --methods must be among {list(METHODS)}, got {bad[0]!r}",
+            file=sys.stderr,
+        )
+        return 2
+    from gmrl_lite import ppo
+
+    for e in envs:
+        try:
+            ppo._check_env_id(e)
+        except ValueError as err:
+            print(f"error: --envs: {err}", file=sys.stderr)
+            return 2
+    seeds = list(range(1, (args.seeds or b["seeds"]) + 1))
+    steps = {
+        e: args.steps or b["steps"].get(e, b["steps"].get("*", 100_000)) for e in envs
+    }
+    import torch
+
+    torch.set_num_threads(1)
+    study = Study(
+        name,
+        envs,
+        methods,
+        seeds,
+        steps,
+        args.budget
+        if not (args.seeds or args.steps or args.envs or args.methods)
+        else f"{args.budget}+custom",
+        overrides=b.get("overrides"),
+        out=Path(args.out) if args.out else None,
+        runs_dir=Path(args.runs_dir) if args.runs_dir else None,
+    )
+    command = "python -m gmrl_lite study " + " ".join(
+        [name, *(sys.argv[1:] if argv is None else argv)]
+    )
+    return study.run(command, log=lambda m: print(m, flush=True))
