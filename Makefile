@@ -8,7 +8,7 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 export MPLBACKEND ?= agg
 export MUJOCO_GL ?= egl
 
-.PHONY: setup lab test lint format bench clean
+.PHONY: setup lab test browser course lint format bench clean
 
 setup: $(STAMP)
 
@@ -22,10 +22,24 @@ $(STAMP): environment.txt pyproject.toml
 lab: setup
 	MPLBACKEND=module://matplotlib_inline.backend_inline $(VENV)/bin/jupyter lab --notebook-dir=notebooks
 
-test: setup
+# Debian's Chromium for tests/test_browser.py (installed when missing and we
+# are root; otherwise that test skips, saying how to install it).
+browser:
+	@command -v chromium >/dev/null || \
+	  (DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null) || \
+	  echo "chromium could not be installed: the browser test will skip"
+
+test: setup browser
 	$(PY) -m ruff check .
 	$(PY) -m ruff format --check .
 	$(PY) -m pytest -n 2 --dist loadgroup
+
+# The executed course as static HTML in build/course/ (index.html first).
+# BUDGET=default: the notebooks' own parameters; BUDGET=ci: the tests' tiny ones.
+BUDGET ?= default
+course: setup
+	$(PY) -m gmrl_lite.course --budget $(BUDGET)
 
 lint: setup
 	$(PY) -m ruff check .

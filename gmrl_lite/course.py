@@ -107,6 +107,24 @@ def notebook_title(notebook: str | Path | dict) -> str:
     return Path(notebook).stem if not isinstance(notebook, dict) else "untitled"
 
 
+def data_provenance(data_dir: str | Path = ROOT / "data") -> list[dict[str, Any]]:
+    """The studies committed under `data_dir`: each `data/<study>/PROVENANCE.json`.
+
+    Every committed result names what made it: the `command` that remakes it,
+    and (by convention) the `gmrl_lite` `version`, the git `commit` and the
+    `date`.  Returns one dict per study, with `study` (its folder name) added.
+    """
+    found = []
+    for path in sorted(Path(data_dir).glob("*/PROVENANCE.json")):
+        entry = json.loads(path.read_text())
+        if not isinstance(entry, dict) or "command" not in entry:
+            raise ValueError(
+                f"{path}: a provenance file is a JSON object with a 'command'"
+            )
+        found.append({"study": path.parent.name, **entry})
+    return found
+
+
 def ci_parameters(
     notebook: str | Path, checks_dir: str | Path = ROOT / "tests" / "nbchecks"
 ) -> dict[str, Any]:
@@ -259,7 +277,8 @@ def _row(
             link += f" (failed: {html.escape(built['error'])})"
         cells = [number, link]
         seconds = f"{built['seconds']:.0f} s"
-    cells += [html.escape(idea), widgets_text, seconds]
+    idea_html = re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(idea))
+    cells += [idea_html, widgets_text, seconds]
     cls = ' class="missing"' if built is None else ""
     return (
         f"<tr{cls}>"
