@@ -8,7 +8,7 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 export MPLBACKEND ?= agg
 export MUJOCO_GL ?= egl
 
-.PHONY: setup lab test browser course lint format bench clean
+.PHONY: setup lab test browser course lint format bench clean mujoco-gl
 
 setup: $(STAMP)
 
@@ -30,7 +30,7 @@ browser:
 	   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null) || \
 	  echo "chromium could not be installed: the browser test will skip"
 
-test: setup browser
+test: setup browser mujoco-gl
 	$(PY) -m ruff check .
 	$(PY) -m ruff format --check .
 	$(PY) -m pytest -n 2 --dist loadgroup
@@ -40,6 +40,13 @@ test: setup browser
 BUDGET ?= default
 course: setup
 	$(PY) -m gmrl_lite.course --budget $(BUDGET)
+
+# MuJoCo renders headless through EGL (Mesa: libegl1, libgl1); MUJOCO_GL=osmesa
+# is the software fallback (libosmesa6).  Installed once, as root, if missing.
+mujoco-gl:
+	@ldconfig -p | grep -q libEGL.so.1 && ldconfig -p | grep -q libOSMesa.so || \
+	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libegl1 libgl1 libegl-mesa0 libosmesa6 >/dev/null; } || \
+	  echo "mujoco-gl: could not install the Mesa EGL/OSMesa libraries; MuJoCo rendering tests may fail"
 
 lint: setup
 	$(PY) -m ruff check .
