@@ -425,3 +425,133 @@ def study_main(
         [name, *(sys.argv[1:] if argv is None else argv)]
     )
     return study.run(command, log=lambda m: print(m, flush=True))
+
+
+# -- the paper's numbers, comparisons, charts ---------------------------------------
+PAPER_MUJOCO = {
+    "HalfCheetah-v5": {
+        "wogm": (3600, 1447),
+        "m-wgm": (3744, 1621),
+        "am-wgm": (4037, 1785),
+    },
+    "Ant-v5": {"wogm": (3151, 584), "m-wgm": (3225, 611), "am-wgm": (3183, 758)},
+    "Humanoid-v5": {"wogm": (720, 381), "m-wgm": (750, 658), "am-wgm": (893, 1007)},
+    "InvertedDoublePendulum-v5": {
+        "wogm": (7583, 1151),
+        "m-wgm": (8154, 1063),
+        "am-wgm": (8364, 959),
+    },
+}
+"""The paper's MuJoCo table (max average reward, mean ± std over 10 seeds)."""
+ATARI_CLAIMS = {
+    "random": "M-WGM beats WOGM in 4 of the 6 random games, AM-WGM in 5 of 6",
+    "hard": "no improvement in the hard games except Solaris, improved drastically",
+}
+
+
+def paper_percent_change() -> dict[str, dict[str, float]]:
+    """The paper's MuJoCo percent changes over PPO, from its table."""
+    return {
+        env: {
+            m: 100 * (v[m][0] - v["wogm"][0]) / v["wogm"][0]
+            for m in ("m-wgm", "am-wgm")
+        }
+        for env, v in PAPER_MUJOCO.items()
+    }
+
+
+def difference_ci(
+    a: Sequence[float], b: Sequence[float], seed: int = 0
+) -> tuple[float, float]:
+    """95 % bootstrap CI of mean(a) - mean(b), independent samples."""
+    from scipy.stats import bootstrap
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if len(a) < 2 or len(b) < 2:
+        d = float(a.mean() - b.mean())
+        return d, d
+    res = bootstrap(
+        (a, b),
+        lambda x, y, axis: np.mean(x, axis=axis) - np.mean(y, axis=axis),
+        n_resamples=2000,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def verdicts(
+    rows: list[dict[str, Any]], metric: str = "max_avg_return"
+) -> list[dict[str, Any]]:
+    """Per env and GM method, the claim 'GM beats WOGM' judged on our seeds:
+    supported (95 % CI of the mean difference above 0), contradicted (below 0),
+    or inconclusive."""
+    out = []
+    for env_id in sorted({r["env_id"] for r in rows}):
+        base = [
+            r[metric] for r in rows if r["env_id"] == env_id and r["method"] == "wogm"
+        ]
+        for method in ("m-wgm", "am-wgm"):
+            x = [
+                r[metric]
+                for r in rows
+                if r["env_id"] == env_id and r["method"] == method
+            ]
+            if not base or not x:
+                continue
+            lo, hi = difference_ci(x, base)
+            verdict = (
+                "supported" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
+            )
+            out.append(
+                {
+                    "env_id": env_id,
+                    "method": method,
+                    "metric": metric,
+                    "n": min(len(x), len(base)),
+                    "difference": float(np.mean(x) - np.mean(base)),
+                    "ci_low": lo,
+                    "ci_high": hi,
+                    "verdict": verdict,
+                }
+            )
+    return out
+
+
+def plot_percent_change(
+    ax, changes: dict[str, dict[str, float]], title: str = ""
+) -> None:
+    """Grouped bars: % change over WOGM per env, M-WGM and AM-WGM."""
+    envs = list(changes)
+    x = np.arange(len(envs))
+    for k, (method, color) in enumerate(
+        (("m-wgm", "tab:blue"), ("am-wgm", "tab:green"))
+    ):
+        vals = [changes[e].get(method, np.nan) for e in envs]
+        ax.bar(x + (k - 0.5) * 0.38, vals, 0.38, label=method, color=color)
+    ax.axhline(0, color="black", lw=0.8)
+    ax.set_xticks(
+        x, [e.split("/")[-1].split("-v")[0] for e in envs], rotation=30, ha="right"
+    )
+    ax.set_ylabel("% change over WOGM")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+
+
+def frames_to_gif(frames: Sequence[np.ndarray], fps: int = 20) -> bytes:
+    """Frames as an animated GIF (Pillow; no ffmpeg needed), for inline display."""
+    import io
+
+    from PIL import Image
+
+    images = [Image.fromarray(np.asarray(f, np.uint8)) for f in frames]
+    buffer = io.BytesIO()
+    images[0].save(
+        buffer,
+        format="GIF",
+        save_all=True,
+        append_images=images[1:],
+        duration=int(1000 / fps),
+        loop=0,
+    )
+    return buffer.getvalue()
