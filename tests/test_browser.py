@@ -161,7 +161,8 @@ def test_notebook_runs_in_jupyterlab(lab, nb: Path):
                 f"{nb.name}: λ slider {i} moved {moved['value_before']} -> "
                 f"{moved['value_after']} but its plot did not change"
             )
-        notebook.screenshot("after-sliders")
+        if count:
+            notebook.screenshot("after-sliders")
         shown = notebook.shown_errors()
         assert not shown, f"{nb.name}: moving λ shows errors:\n" + "\n\n".join(shown)
     finally:

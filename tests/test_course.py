@@ -1,0 +1,91 @@
+"""The static course site (gmrl_lite.course): order, titles, index page, one real build."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from gmrl_lite.course import (
+    COURSE_MAP,
+    build,
+    course_notebooks,
+    notebook_number,
+    notebook_title,
+    write_index,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _nb(path: Path, heading: str) -> Path:
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_markdown_cell(f"Some text\n\n## {heading}\n\nmore")]
+    nbformat.write(nb, str(path))
+    return path
+
+
+def test_the_map_is_the_whole_course_in_order():
+    assert [e.number for e in COURSE_MAP] == [f"{n:02d}" for n in range(12)]
+    assert "λ" in COURSE_MAP[1].widgets and COURSE_MAP[0].widgets == ()
+
+
+def test_notebooks_are_ordered_by_prefix_and_titled_by_first_heading(tmp_path: Path):
+    for name in ("10_atari.ipynb", "02_cell.ipynb", "00_start.ipynb", "notes.ipynb"):
+        _nb(tmp_path / name, f"Title of {name}")
+    found = course_notebooks(tmp_path)
+    assert [p.name for p in found] == [
+        "00_start.ipynb",
+        "02_cell.ipynb",
+        "10_atari.ipynb",
+    ]
+    assert notebook_title(found[1]) == "Title of 02_cell.ipynb"
+    assert notebook_number(found[2]) == "10"
+    with pytest.raises(ValueError, match="NN_name.ipynb"):
+        notebook_number("notes.ipynb")
+
+
+def test_index_links_built_notebooks_in_teaching_order(tmp_path: Path):
+    built = [
+        {
+            "number": "02",
+            "title": "Two",
+            "html": "02_b.html",
+            "seconds": 3.0,
+            "error": None,
+        },
+        {
+            "number": "00",
+            "title": "Zero",
+            "html": "00_a.html",
+            "seconds": 1.0,
+            "error": None,
+        },
+        {
+            "number": "12",
+            "title": "Extra",
+            "html": "12_c.html",
+            "seconds": 1.0,
+            "error": "Boom",
+        },
+    ]
+    page = write_index(tmp_path, built, budget="ci", command="x").read_text()
+    links = re.findall(r'href="([^"]+)"', page)
+    assert links == ["00_a.html", "02_b.html", "12_c.html"]
+    assert "failed: Boom" in page and "tiny CI budgets" in page
+
+
+def test_build_executes_and_exports_start_here(tmp_path: Path):
+    index = build(
+        tmp_path,
+        budget="ci",
+        notebooks=[ROOT / "notebooks" / "00_start_here.ipynb"],
+        log=lambda _: None,
+    )
+    page = (tmp_path / "00_start_here.html").read_text()
+    assert "Start here" in page and "recorded present" in page
+    assert 'href="00_start_here.html"' in index.read_text()
+    with pytest.raises(ValueError, match="budget must be one of"):
+        build(tmp_path, budget="huge")
