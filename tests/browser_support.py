@@ -79,7 +79,8 @@ def prepare_notebooks(notebooks: list[Path], dest: Path) -> dict[str, Path]:
 
     `dest` mirrors the repository (its other top-level entries are symlinked),
     so a notebook's relative paths (`../data/...`) work as in `notebooks/`.
-    Returns {notebook stem: path of the copy relative to `dest`}.
+    Returns {notebook stem: path of the copy relative to `dest`}; a notebook
+    without a check module (so without a CI budget) is left out.
     """
     import papermill
 
@@ -96,11 +97,15 @@ def prepare_notebooks(notebooks: list[Path], dest: Path) -> dict[str, Path]:
             (nb_dest / entry.name).symlink_to(entry)
     copies = {}
     for nb in notebooks:
+        try:
+            parameters = ci_parameters(nb, CHECKS)
+        except FileNotFoundError:
+            continue  # no CI budget: its test fails, saying so
         out = nb_dest / nb.name
         papermill.execute_notebook(
             str(nb),
             str(out),
-            parameters=ci_parameters(nb, CHECKS),
+            parameters=parameters,
             prepare_only=True,
             kernel_name="python3",
             progress_bar=False,

@@ -114,6 +114,10 @@ def lab():
 
 def _open_and_run(lab, name: str) -> tuple[Notebook, dict]:
     server, context, copies = lab
+    if name not in copies:
+        pytest.fail(
+            f"{name}.ipynb has no check module tests/nbchecks/{name}.py: no CI budget"
+        )
     page = context.new_page()
     notebook = Notebook(page, name)
     notebook.open(server.url(copies[name]))
