@@ -62,7 +62,10 @@ LOCKED_OCCUPANCIES = ((WP1, WP1, WP2), (WP1, WP2, WP2))
 
 
 def step_occupancy(
-    cells: tuple[int, int, int], a0: int, a1: int
+    cells: tuple[int, int, int],
+    a0: int,
+    a1: int,
+    can_load: tuple[bool, bool] = (True, True),
 ) -> tuple[tuple[int, int, int], tuple[bool, bool], tuple[int, int]]:
     """The cell's rules for one step, on the stations only.
 
@@ -82,6 +85,8 @@ def step_occupancy(
         if piece is None or move not in REACH[robot]:
             return False
         if src in where and cells[where[src]] != piece:
+            return False
+        if src in ("IN1", "IN2") and not can_load[piece - 1]:
             return False
         return not (dst in where and cells[where[dst]] != EMPTY)
 
@@ -148,43 +153,66 @@ class CellTables:
 
 @functools.lru_cache(maxsize=16)
 def cell_tables(
-    target: int = 20, rewards: Rewards = Rewards(), shared_reward: bool = True
+    target: int = 20,
+    rewards: Rewards = Rewards(),
+    shared_reward: bool = True,
+    finite_order: bool = False,
 ) -> CellTables:
     """Build (once per argument set) the cell's transition and reward tables."""
-    occ_next = np.zeros((N_OCC, 100), np.int64)
-    moved = np.zeros((N_OCC, 100, 2), bool)
-    out = np.zeros((N_OCC, 100, 2), np.int64)
-    load = np.zeros((N_OCC, 100, 2), np.int64)
-    for occ in range(N_OCC):
-        cells = decode_occupancy(occ)
-        for a in range(100):
-            nxt, mv, ot = step_occupancy(cells, a // 10, a % 10)
-            occ_next[occ, a] = encode_occupancy(nxt)
-            moved[occ, a] = mv
-            out[occ, a] = ot
-            for r, move in enumerate((a // 10, a % 10)):
-                if mv[r] and MOVES[move][2] in ("IN1", "IN2"):
-                    load[occ, a, MOVES[move][1] - 1] += 1
+    # the stations' rules, for each of the four feeds (WP1 can be loaded?, WP2?)
+    occ_next = np.zeros((4, N_OCC, 100), np.int64)
+    moved = np.zeros((4, N_OCC, 100, 2), bool)
+    out = np.zeros((4, N_OCC, 100, 2), np.int64)
+    load = np.zeros((4, N_OCC, 100, 2), np.int64)
+    for v in range(4):
+        can = (bool(v & 1), bool(v & 2))
+        for o_code in range(N_OCC):
+            cells = decode_occupancy(o_code)
+            for a in range(100):
+                nxt, mv, ot = step_occupancy(cells, a // 10, a % 10, can)
+                occ_next[v, o_code, a] = encode_occupancy(nxt)
+                moved[v, o_code, a] = mv
+                out[v, o_code, a] = ot
+                for r, move in enumerate((a // 10, a % 10)):
+                    if mv[r] and MOVES[move][2] in ("IN1", "IN2"):
+                        load[v, o_code, a, MOVES[move][1] - 1] += 1
 
     t1 = target + 1
     n = N_OCC * t1 * t1
     s = np.arange(n)
     occ, d1, d2 = s % N_OCC, (s // N_OCC) % t1, s // (N_OCC * t1)
+    cells = np.array([decode_occupancy(c) for c in range(N_OCC)])
+    if finite_order:  # the buffers hold the work order: no piece beyond the target
+        can1 = d1 + (cells[occ] == WP1).sum(1) < target
+        can2 = d2 + (cells[occ] == WP2).sum(1) < target
+        feed = can1.astype(np.int64) + 2 * can2
+    else:
+        feed = np.full(n, 3)
+    out, load, moved, on = (
+        out[feed, occ],
+        load[feed, occ],
+        moved[feed, occ],
+        occ_next[feed, occ],
+    )
     locked_occ = np.zeros(N_OCC, bool)
     locked_occ[[encode_occupancy(c) for c in LOCKED_OCCUPANCIES]] = True
-    locked = locked_occ[occ]
-    done = locked | ((d1 == target) & (d2 == target))
+    goal_now = (d1 == target) & (d2 == target)
 
+    o = out  # (S, 100, 2): piece each robot delivered
     o = out[occ]  # (S, 100, 2): piece each robot delivered
     open1, open2 = (d1 < target)[:, None, None], (d2 < target)[:, None, None]
     by_robot = ((o == WP1) & open1) | ((o == WP2) & open2)  # counted pieces
     got1 = (o == WP1).any(-1) & open1[..., 0]
     got2 = (o == WP2).any(-1) & open2[..., 0]
     n1, n2 = d1[:, None] + got1, d2[:, None] + got2
-    on = occ_next[occ]
     nxt = on + N_OCC * (n1 + t1 * n2)
     goal = (n1 == target) & (n2 == target)
-    lock_next = locked_occ[on]
+    # locked: no move can change the cell (the two deadlocks of the stations;
+    # with a finite order also a deadlock at the last piece of a type)
+    stuck = (nxt == s[:, None]).all(axis=1) & ~goal_now
+    locked = locked_occ[occ] | stuck
+    done = locked | goal_now
+    lock_next = locked[nxt]
     low = rewards.unequal_fraction * target
     unequal = ~goal & (
         (got1 & (n1 == target) & (n2 < low)) | (got2 & (n2 == target) & (n1 < low))
@@ -205,8 +233,8 @@ def cell_tables(
     nxt[done] = s[done, None]
     for arr in (team, per_robot, by_robot, surplus):
         arr[done] = 0
-    load_s = load[occ].copy()
-    moved_s = moved[occ].copy()
+    load_s = load.copy()
+    moved_s = moved.copy()
     load_s[done] = 0
     moved_s[done] = False
 
@@ -434,6 +462,7 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
         output_reward: float = 50.0,
         target_reward: float = 500.0,
         unequal_fraction: float = 0.75,
+        finite_order: bool = False,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -564,6 +593,7 @@ def tables_from_kwargs(
     output_reward: float = 50.0,
     target_reward: float = 500.0,
     unequal_fraction: float = 0.75,
+    finite_order: bool = False,
 ) -> CellTables:
     """Check the cell's arguments and return its (cached) tables."""
     if (
@@ -599,4 +629,4 @@ def tables_from_kwargs(
         target=float(target_reward),
         unequal_fraction=float(unequal_fraction),
     )
-    return cell_tables(target, rewards, bool(shared_reward))
+    return cell_tables(target, rewards, bool(shared_reward), bool(finite_order))

@@ -1,0 +1,135 @@
+"""Dataclass configs on the command line, and small file helpers.
+
+A config is a `@dataclass` with a one-line docstring under every field (as
+CleanRL writes them); `add_arguments` turns each field into `--field-name`
+with that docstring as its help, and `from_arguments` builds the config back.
+Files are written atomically: to a temporary name, then renamed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import inspect
+import json
+import os
+import tempfile
+import textwrap
+import typing
+from pathlib import Path
+from typing import Any
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """The docstring written under each field of dataclass `cls`."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    body = tree.body[0].body
+    docs = {}
+    for node, nxt in zip(body, body[1:], strict=False):
+        if (
+            isinstance(node, ast.AnnAssign)
+            and isinstance(node.target, ast.Name)
+            and isinstance(nxt, ast.Expr)
+            and isinstance(nxt.value, ast.Constant)
+            and isinstance(nxt.value.value, str)
+        ):
+            docs[node.target.id] = " ".join(nxt.value.value.split())
+    return docs
+
+
+def _parser_for(annotation: Any) -> Any:
+    """A string → value converter for a field annotation."""
+    if annotation is bool:
+        return lambda s: {"true": True, "false": False, "1": True, "0": False}[
+            s.lower()
+        ]
+    if annotation in (int, float, str):
+        return annotation
+    args = typing.get_args(annotation)
+    if typing.get_origin(annotation) is tuple:
+        return lambda s: tuple(int(x) for x in s.replace("x", ",").split(",") if x)
+    if args:  # a union such as `float | None` or `int | str`
+
+        def convert(s: str) -> Any:
+            if s.lower() == "none" and type(None) in args:
+                return None
+            for kind in (int, float):
+                if kind in args:
+                    try:
+                        return kind(s)
+                    except ValueError:
+                        pass
+            if str in args:
+                return s
+            raise ValueError(s)
+
+        return convert
+    return str
+
+
+def add_arguments(
+    parser: argparse.ArgumentParser, cls: type, skip: tuple[str, ...] = ()
+) -> None:
+    """One `--name` option per field of dataclass `cls` (default: the field's)."""
+    docs = field_docs(cls)
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if f.name in skip:
+            continue
+        default = (
+            f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        )
+        parser.add_argument(
+            f"--{f.name.replace('_', '-')}",
+            dest=f.name,
+            type=_parser_for(hints[f.name]),
+            default=default,
+            metavar=f.name.upper(),
+            help=f"{docs.get(f.name, '')} (default: {default})",
+        )
+
+
+def from_arguments(cls: type, args: argparse.Namespace, **overrides: Any) -> Any:
+    """The dataclass `cls` built from parsed arguments."""
+    values = {
+        f.name: getattr(args, f.name)
+        for f in dataclasses.fields(cls)
+        if hasattr(args, f.name)
+    }
+    return cls(**{**values, **overrides})
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Write `data` to `path` through a temporary file in the same folder."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Atomically write `obj` as indented JSON."""
+    write_atomic(path, json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+
+
+def write_table(path: Path, df: Any) -> None:
+    """Atomically write a pandas DataFrame as Parquet (`.parquet`) or CSV."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        if path.suffix == ".parquet":
+            df.to_parquet(tmp, index=False)
+        else:
+            df.to_csv(tmp, index=False)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
