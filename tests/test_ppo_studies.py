@@ -1,0 +1,99 @@
+"""PPO studies (resumable, compact, with provenance) and the SB3 bench's contract."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gmrl_lite import ppo_studies
+from gmrl_lite.studies import cartpole
+
+
+def test_cartpole_study_is_resumable_and_compact(tmp_path, capsys):
+    out, runs = tmp_path / "data", tmp_path / "runs"
+    argv = ["--budget", "ci", "--out", str(out), "--runs-dir", str(runs)]
+    argv += ["--methods", "wogm,am-wgm"]
+    assert cartpole.main(argv) == 0
+    assert "0 of 2 runs done, 2 to run" in capsys.readouterr().out
+    names = {p.name for p in out.iterdir()}
+    assert {
+        "PROVENANCE.json",
+        "summary.csv",
+        "curves.csv",
+        "evals.csv",
+        "table.csv",
+    } <= names
+    prov = json.loads((out / "PROVENANCE.json").read_text())
+    assert prov["command"].startswith("python -m gmrl_lite study cartpole")
+    assert prov["budget"] == "ci+custom" and prov["runs_done"] == 2
+    assert prov["package_version"] and "date" in prov and "git_commit" in prov
+    table = ppo_studies.read_csv(out / "table.csv")
+    assert {r["method"] for r in table} == {"wogm", "am-wgm"}
+    assert all(r["n"] == 1 for r in table)
+    # nothing is pickled; the run JSONs stay small
+    assert all(p.suffix == ".json" for p in (out / "runs").iterdir())
+    assert sum(p.stat().st_size for p in out.rglob("*")) < 200_000
+    before = (out / "runs" / "CartPole-v1__wogm__s1.json").read_text()
+    assert cartpole.main(argv) == 0  # resumes: nothing left to run
+    assert "2 of 2 runs done, 0 to run" in capsys.readouterr().out
+    assert (out / "runs" / "CartPole-v1__wogm__s1.json").read_text() == before
+
+
+def test_study_rejects_bad_arguments(tmp_path, capsys):
+    assert cartpole.main(["--budget", "huge", "--out", str(tmp_path / "x")]) == 2
+    assert "--budget must be one of" in capsys.readouterr().err
+    assert cartpole.main(["--methods", "sgd", "--out", str(tmp_path / "x")]) == 2
+    assert "--methods must be among" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_statistics():
+    x = [1.0, 2.0, 3.0, 4.0, 100.0, 5.0, 6.0, 7.0]
+    assert ppo_studies.iqm(x) == pytest.approx(np.mean([3, 4, 5, 6]))
+    lo, hi = ppo_studies.bootstrap_ci(x)
+    assert lo <= ppo_studies.iqm(x) <= hi
+    rows = [
+        {"env_id": "E", "method": m, "seed": s, "max_avg_return": v + s}
+        for m, v in (("wogm", 0.0), ("m-wgm", 100.0), ("am-wgm", 0.0))
+        for s in range(5)
+    ]
+    v = {r["method"]: r["verdict"] for r in ppo_studies.verdicts(rows)}
+    assert v == {"m-wgm": "supported", "am-wgm": "inconclusive"}
+    change = ppo_studies.percent_change(rows)
+    assert change["E"]["m-wgm"] == pytest.approx(5000.0)
+    paper = ppo_studies.paper_percent_change()
+    assert paper["HalfCheetah-v5"]["am-wgm"] == pytest.approx(100 * 437 / 3600)
+
+
+def test_gif_of_frames():
+    frames = [np.full((8, 8, 3), i * 40, np.uint8) for i in range(4)]
+    gif = ppo_studies.frames_to_gif(frames)
+    assert gif[:6] in (b"GIF87a", b"GIF89a")
+
+
+def test_bench_ppo_quick_prints_the_ratio_last(capsys):
+    pytest.importorskip("stable_baselines3")
+    from gmrl_lite.bench import ppo as bench
+
+    code = bench.main(["--quick", "--sets", "cartpole", "--seeds", "1"])
+    assert code == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-1].startswith("ppo_sps_vs_sb3=")
+    assert float(lines[-1].split("=")[1]) > 0
+    assert any("gm_overhead" in line for line in lines)
+
+
+def test_bench_sb3_kwargs_mirror_the_config():
+    pytest.importorskip("stable_baselines3")
+    from gmrl_lite import ppo
+    from gmrl_lite.bench.ppo import sb3_kwargs
+
+    cfg = ppo.make_config(env_id="CartPole-v1", preset="sb3-cartpole")
+    kw = sb3_kwargs(cfg)
+    assert (kw["n_steps"], kw["batch_size"], kw["n_epochs"]) == (32, 256, 20)
+    assert (kw["gamma"], kw["gae_lambda"], kw["clip_range_vf"]) == (0.98, 0.8, None)
+    assert kw["learning_rate"](0.5) == pytest.approx(5e-4)  # lin_1e-3
+    assert kw["clip_range"](0.5) == pytest.approx(0.1)  # lin_0.2
+    assert kw["policy_kwargs"]["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
