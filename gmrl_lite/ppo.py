@@ -1295,7 +1295,27 @@ def _parse_value(field_type: Any, text: str) -> Any:
     return text
 
 
+def field_docs() -> dict[str, str]:
+    """The docstring under each Config field, from the source."""
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(Config))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    docs = {}
+    for a, b in zip(body, body[1:], strict=False):
+        if (
+            isinstance(a, ast.AnnAssign)
+            and isinstance(a.target, ast.Name)
+            and isinstance(b, ast.Expr)
+            and isinstance(b.value, ast.Constant)
+        ):
+            docs[a.target.id] = " ".join(str(b.value.value).split())
+    return docs
+
+
 def build_parser() -> argparse.ArgumentParser:
+    docs = field_docs()
     p = argparse.ArgumentParser(
         prog="python -m gmrl_lite train",
         description="Train PPO (with or without gradient monitoring) on a Gymnasium env.",
@@ -1323,7 +1343,7 @@ def build_parser() -> argparse.ArgumentParser:
             f"--{f.name.replace('_', '-')}",
             dest=f.name,
             default=None,
-            help=f"(Config.{f.name})",
+            help=f"{docs.get(f.name, '')} [{f.default}]",
         )
     return p
 
