@@ -500,9 +500,16 @@ def verdicts(
             if not base or not x:
                 continue
             lo, hi = difference_ci(x, base)
-            verdict = (
-                "supported" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
-            )
+            if lo == hi == 0:
+                verdict = "no difference"
+            else:
+                verdict = (
+                    "supported"
+                    if lo > 0
+                    else "contradicted"
+                    if hi < 0
+                    else "inconclusive"
+                )
             out.append(
                 {
                     "env_id": env_id,
