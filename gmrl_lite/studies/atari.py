@@ -8,7 +8,9 @@ RAM input, no frame skip.  Resumable; results under data/atari/.
 
 The paper follows Schulman et al. (2017): 10M steps per game; AM-WGM adapts
 λ from iteration 2000 (8 envs × 128 steps: ~2M steps) every 1000 iterations,
-so only the paper budget exercises it.
+so only the paper budget exercises it.  The small budget caps episodes at
+27,000 frames (7.5 minutes of play; v5's own cap, used by the paper budget,
+is 108,000).
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ BUDGETS = {
         "methods": GM_METHODS,
         "seeds": 1,
         "steps": {"*": 50_000},
+        # bounds the cost of an untrained policy that never ends a game
+        "overrides": {"max_episode_steps": 27_000},
     },
     "ci": {
         "envs": ["ALE/Solaris-v5"],
