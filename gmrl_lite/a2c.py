@@ -290,6 +290,7 @@ class Trainer:
         self.updates = 0
         self.episodes: dict[str, list] = {k: [] for k in EPISODE_COLUMNS}
         self.update_abs: list[torch.Tensor] = []  # per update: (2,) Σ|M∘u| per robot
+        self.update_episode: list[int] = []  # per update: training episodes done
         self.layer_rows: list[tuple[int, int, int, dict[str, torch.Tensor]]] = []
         self.layer_names = [[n for n, _ in net.named_parameters()] for net in self.nets]
 
@@ -435,6 +436,7 @@ class Trainer:
             loss.backward()
             opt.step()
         self.updates += 1
+        self.update_episode.append(self.episodes_done)
         self.update_abs.append(
             torch.stack([opt.update_abs_sum().sum() for opt in self.opts])
         )
@@ -491,6 +493,7 @@ class Trainer:
             if self.update_abs
             else torch.zeros(0, 2),
             "layer_rows": [(u, e, i, dict(s)) for u, e, i, s in self.layer_rows],
+            "update_episode": list(self.update_episode),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -509,6 +512,7 @@ class Trainer:
         self.episodes = {k: list(v) for k, v in state["episodes"].items()}
         self.update_abs = list(state["update_abs"].unbind(0))
         self.layer_rows = [tuple(row) for row in state["layer_rows"]]
+        self.update_episode = list(state["update_episode"])
 
 
 EPISODE_COLUMNS = (
@@ -537,7 +541,7 @@ class RunResult:
     episodes: pd.DataFrame
     """one row per episode: phase (train/test), reward per robot, task time (steps), pieces per type and robot, locked, success, λ"""
     updates: pd.DataFrame
-    """one row per update and robot: Σ|M∘u| of the applied update"""
+    """one row per update and robot: training episodes done, Σ|M∘u| of the applied update"""
     layers: pd.DataFrame
     """every layer_stats_every updates, per robot and layer: Σ|M∘u|, active weights, active neurons"""
     summary: dict[str, Any]
@@ -550,6 +554,7 @@ def _tables(tr: Trainer) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     updates = pd.DataFrame(
         {
             "update": np.repeat(np.arange(1, len(abs_sums) + 1), 2),
+            "episode": np.repeat(np.asarray(tr.update_episode, np.int64), 2),
             "robot": np.tile(np.array(ROBOTS), len(abs_sums)),
             "update_abs_sum": abs_sums.reshape(-1),
         }

@@ -1,0 +1,100 @@
+"""`python -m gmrl_lite bench a2c`: what gradient monitoring costs the A2C trainer.
+
+(1) Every method trains for the same number of updates from the same start,
+interleaved and repeated in one process (one torch thread); the figure is
+the median wall time per update (n steps of every cell plus the two
+robots' A2C steps), and its ratio to WOGM's.  (2) One full training run
+(default 5000 episodes, WOGM) is timed end to end.  The last line is
+`a2c_gm_overhead_max=<worst GM/WOGM ratio>`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+
+from gmrl_lite.a2c import A2CConfig, Trainer, train
+from gmrl_lite.optim import METHODS
+
+
+def time_updates(method: str, updates: int, repeats: int, num_envs: int) -> list[float]:
+    """Seconds per rollout-and-update, one figure per repeat."""
+    trainers = Trainer(
+        A2CConfig(
+            method=method, num_envs=num_envs, episodes=10**9, eta_start=0, eta_repeat=1
+        )
+    )
+    for _ in range(20):  # warm up: buckets, caches
+        trainers.update(trainers.rollout())
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(updates):
+            trainers.update(trainers.rollout())
+        out.append((time.perf_counter() - t0) / updates)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m gmrl_lite bench a2c", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument(
+        "--updates", type=int, default=200, help="updates per timing (default 200)"
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=5, help="interleaved repeats (median; default 5)"
+    )
+    parser.add_argument(
+        "--num-envs", type=int, default=A2CConfig.num_envs, help="cells per update"
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=5000,
+        help="episodes of the full run (0: skip it)",
+    )
+    parser.add_argument(
+        "--full-method", default="wogm", choices=METHODS, help="method of the full run"
+    )
+    args = parser.parse_args(argv)
+    if args.updates < 1 or args.repeats < 1 or args.episodes < 0:
+        parser.error("--updates and --repeats must be >= 1, --episodes >= 0")
+    torch.set_num_threads(1)
+    times: dict[str, list[float]] = {m: [] for m in METHODS}
+    for _ in range(args.repeats):
+        for m in METHODS:
+            times[m] += time_updates(m, args.updates, 1, args.num_envs)
+    base = statistics.median(times["wogm"])
+    print(
+        f"A2C on the robot cell, {args.num_envs} cells, 1 torch thread; median of {args.repeats} interleaved repeats"
+    )
+    print(f"{'method':<7} {'ms/update':>10} {'vs WOGM':>8}")
+    worst = 0.0
+    for m in METHODS:
+        t = statistics.median(times[m])
+        worst = max(worst, t / base) if m != "wogm" else worst
+        print(f"{m:<7} {t * 1e3:>10.3f} {t / base:>8.3f}")
+    if args.episodes:
+        t0 = time.perf_counter()
+        result = train(
+            A2CConfig(
+                method=args.full_method,
+                episodes=args.episodes,
+                test_episodes=0,
+                num_envs=args.num_envs,
+            ),
+            progress=False,
+        )
+        seconds = time.perf_counter() - t0
+        steps = int(result.episodes.steps.sum())
+        print(
+            f"full run: {args.full_method}, {args.episodes} training episodes, {steps} cell-steps, "
+            f"{seconds:.1f} s ({steps / seconds:,.0f} cell-steps/s)"
+        )
+        print(f"a2c_full_run_seconds={seconds:.1f}")
+    print(f"a2c_gm_overhead_max={worst:.3f}")
+    return 0

@@ -1,0 +1,234 @@
+"""`python -m gmrl_lite study robot-cell`: the paper's robot-cell study.
+
+WOGM, F-WGM, U-WGM, M-WGM and AM-WGM × 10 seeds on the paper's 2×10
+network, and the robustness runs on a 3×20 network (WOGM, M-WGM λ = 0.5,
+M-WGM λ = 0.75) × 10 seeds; each 5000 training + 4000 test episodes.
+
+Resumable: each run is keyed by a hash of its config, and a run whose
+folder holds `summary.json` is kept and skipped.  Runs go to parallel
+processes (one torch thread each).  What is stored per run, compactly, under
+`data/robot_cell/runs/<key>/`:
+
+- `episodes.parquet`: every training and test episode (A2C's records);
+- `updates.parquet`: per training episode and robot, the mean and the max
+  of Σ|M∘u| over that episode's updates (the paper's "gradients
+  propagating", and its spikes);
+- `layers.parquet`: per 50 training episodes, robot and layer, the mean
+  share of active weights and of active neurons;
+- `config.json`, `summary.json`.
+
+`data/robot_cell/PROVENANCE.json` names the command, package version, git
+commit, date, workers and wall time; `data/robot_cell/summary.csv` has one
+row per run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from gmrl_lite.a2c import A2CConfig, provenance, train
+from gmrl_lite.config import write_json, write_table
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_OUT = ROOT / "data" / "robot_cell"
+METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
+LARGE = (20, 20, 20)
+BUDGETS = {
+    "paper": dict(episodes=5000, test_episodes=4000),
+    "ci": dict(episodes=12, test_episodes=4, num_envs=2, test_num_envs=2),
+}
+
+
+def study_configs(
+    seeds: int = 10, budget: str = "paper", **overrides: Any
+) -> list[tuple[str, A2CConfig]]:
+    """(group, config) of every run of the study: `group` is "methods" or
+    "network size"."""
+    base = {**BUDGETS[budget], **overrides}
+    runs = [
+        ("methods", A2CConfig(method=m, seed=s, **base))
+        for m in METHODS
+        for s in range(seeds)
+    ]
+    for method, lam in (("wogm", 0.5), ("m-wgm", 0.5), ("m-wgm", 0.75)):
+        for s in range(seeds):
+            runs.append(
+                (
+                    "network size",
+                    A2CConfig(
+                        method=method, lam=lam, seed=s, body=LARGE, head=LARGE, **base
+                    ),
+                )
+            )
+    return runs
+
+
+def run_key(config: A2CConfig) -> str:
+    """A short hash of the whole config: the run's folder name."""
+    text = json.dumps(dataclasses.asdict(config), sort_keys=True)
+    return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+
+def compact(result: Any, bin_episodes: int = 50) -> dict[str, pd.DataFrame]:
+    """The small tables stored for one run."""
+    ep = result.episodes.copy()
+    for col in ("steps", "episode", "wp1", "wp2", "wp_scara", "wp_six_axis"):
+        ep[col] = ep[col].astype("int32")
+    for col in ("reward_scara", "reward_six_axis", "lam_scara", "lam_six_axis"):
+        ep[col] = ep[col].astype("float32")
+    up = result.updates
+    updates = (
+        up.groupby(["episode", "robot"], sort=True)
+        .update_abs_sum.agg(["mean", "max"])
+        .rename(columns={"mean": "update_abs_sum", "max": "update_abs_max"})
+        .reset_index()
+        .astype({"update_abs_sum": "float32", "update_abs_max": "float32"})
+    )
+    layers = result.layers.copy()
+    layers["episode_bin"] = (layers.episode // bin_episodes) * bin_episodes
+    layers["active_neuron_share"] = layers.active_neurons / layers.neurons
+    layers = (
+        layers.groupby(["episode_bin", "robot", "layer"], sort=True)[
+            ["active_mask", "mean_momentum", "active_neuron_share", "update_abs_sum"]
+        ]
+        .mean()
+        .reset_index()
+        .astype(
+            {
+                "active_mask": "float32",
+                "mean_momentum": "float32",
+                "active_neuron_share": "float32",
+                "update_abs_sum": "float32",
+            }
+        )
+    )
+    return {"episodes": ep, "updates": updates, "layers": layers}
+
+
+def run_one(group: str, config: A2CConfig, folder: str) -> dict[str, Any]:
+    """Train and test one run and store its compact tables (atomically, the
+    summary last, so a folder with summary.json is complete)."""
+    import torch
+
+    torch.set_num_threads(1)
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    result = train(config, progress=False)
+    seconds = time.perf_counter() - started
+    for name, table in compact(result).items():
+        write_table(out / f"{name}.parquet", table)
+    write_json(out / "config.json", dataclasses.asdict(config))
+    summary = {**result.summary, "group": group, "seconds": seconds}
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def summary_row(
+    key: str, group: str, config: A2CConfig, summary: dict[str, Any]
+) -> dict[str, Any]:
+    train_s, test_s = summary.get("train", {}), summary.get("test", {})
+    return {
+        "key": key,
+        "group": group,
+        "method": config.method,
+        "lam": config.lam,
+        "network": "x".join(map(str, config.body)),
+        "seed": config.seed,
+        "seconds": summary.get("seconds"),
+        **{f"train_{k}": v for k, v in train_s.items()},
+        **{f"test_{k}": v for k, v in test_s.items()},
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m gmrl_lite study robot-cell", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT,
+        help=f"where to store the study (default {DEFAULT_OUT})",
+    )
+    parser.add_argument(
+        "--seeds", type=int, default=10, help="seeds per setting (default 10)"
+    )
+    parser.add_argument(
+        "--budget",
+        choices=list(BUDGETS),
+        default="paper",
+        help="paper: 5000 + 4000 episodes; ci: tiny",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="parallel processes (default: all cores)",
+    )
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    if args.seeds < 1 or args.workers < 1:
+        parser.error("--seeds and --workers must be >= 1")
+    from tqdm.auto import tqdm
+
+    runs = study_configs(args.seeds, args.budget)
+    todo = []
+    for group, config in runs:
+        key = run_key(config)
+        if not (args.out / "runs" / key / "summary.json").exists():
+            todo.append((group, config, str(args.out / "runs" / key)))
+    print(
+        f"{len(runs)} runs, {len(runs) - len(todo)} already done, {len(todo)} to run on {args.workers} workers"
+    )
+    started = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        futures = [pool.submit(run_one, *job) for job in todo]
+        for future in tqdm(
+            as_completed(futures),
+            total=len(futures),
+            disable=args.no_progress,
+            unit="run",
+        ):
+            future.result()
+    rows = []
+    for group, config in runs:
+        key = run_key(config)
+        summary = json.loads((args.out / "runs" / key / "summary.json").read_text())
+        rows.append(summary_row(key, group, config, summary))
+    write_table(args.out / "summary.csv", pd.DataFrame(rows))
+    prov_path = args.out / "PROVENANCE.json"
+    previous = json.loads(prov_path.read_text()) if prov_path.exists() else {}
+    sessions = previous.get("sessions", [])
+    sessions.append(
+        {
+            "runs_made": len(todo),
+            "workers": args.workers,
+            "seconds": time.perf_counter() - started,
+            **provenance(),
+        }
+    )
+    write_json(
+        prov_path,
+        {
+            "study": "robot-cell",
+            "runs": len(runs),
+            "budget": args.budget,
+            "seeds": args.seeds,
+            "made_by": "python -m gmrl_lite study robot-cell"
+            + ("" if args.budget == "paper" else f" --budget {args.budget}"),
+            "sessions": sessions,
+        },
+    )
+    print(f"done: {args.out / 'summary.csv'}")
+    return 0

@@ -1,0 +1,70 @@
+"""The robot-cell study command: every run once, resumable, compact output."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+
+from gmrl_lite.studies import robot_cell as study
+
+
+def test_the_study_has_the_papers_runs():
+    runs = study.study_configs(seeds=10)
+    methods = [c.method for g, c in runs if g == "methods"]
+    assert sorted(set(methods)) == sorted(study.METHODS) and len(methods) == 50
+    large = [(c.method, c.lam, c.body, c.head) for g, c in runs if g == "network size"]
+    assert len(large) == 30
+    assert {(m, lam) for m, lam, _, _ in large} == {
+        ("wogm", 0.5),
+        ("m-wgm", 0.5),
+        ("m-wgm", 0.75),
+    }
+    assert all(b == (20, 20, 20) and h == (20, 20, 20) for _, _, b, h in large)
+    assert all(c.episodes == 5000 and c.test_episodes == 4000 for _, c in runs)
+    assert len({study.run_key(c) for _, c in runs}) == 80
+
+
+def test_study_runs_resumes_and_keeps_each_result_once(tmp_path):
+    args = [
+        "--out",
+        str(tmp_path),
+        "--seeds",
+        "1",
+        "--budget",
+        "ci",
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
+    assert study.main(args) == 0
+    summary = pd.read_csv(tmp_path / "summary.csv")
+    assert len(summary) == 8 and summary.key.is_unique
+    run_dirs = sorted((tmp_path / "runs").iterdir())
+    assert len(run_dirs) == 8
+    for d in run_dirs:
+        assert sorted(p.name for p in d.iterdir()) == [
+            "config.json",
+            "episodes.parquet",
+            "layers.parquet",
+            "summary.json",
+            "updates.parquet",
+        ]
+    ep = pd.read_parquet(run_dirs[0] / "episodes.parquet")
+    assert (ep.phase == "train").sum() == 12 and (ep.phase == "test").sum() == 4
+    up = pd.read_parquet(run_dirs[0] / "updates.parquet")
+    assert {"episode", "robot", "update_abs_sum", "update_abs_max"} <= set(up.columns)
+    assert (up.update_abs_max >= up.update_abs_sum).all()
+    # a run lost (its summary gone, as after a crash) is made again; the rest is kept
+    kept = (run_dirs[1] / "episodes.parquet").stat().st_mtime_ns
+    (run_dirs[0] / "summary.json").unlink()
+    assert study.main(args) == 0
+    assert (run_dirs[0] / "summary.json").exists()
+    assert (run_dirs[1] / "episodes.parquet").stat().st_mtime_ns == kept
+    assert len(pd.read_csv(tmp_path / "summary.csv")) == 8
+    prov = json.loads((tmp_path / "PROVENANCE.json").read_text())
+    assert [s["runs_made"] for s in prov["sessions"]] == [8, 1]
+    assert prov["made_by"].startswith("python -m gmrl_lite study robot-cell")
+    assert all(
+        s["git_commit"] is None or len(s["git_commit"]) == 40 for s in prov["sessions"]
+    )
