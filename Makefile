@@ -8,7 +8,7 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 export MPLBACKEND ?= agg
 export MUJOCO_GL ?= egl
 
-.PHONY: setup lab test browser course lint format bench clean mujoco-gl
+.PHONY: setup lab test browser course lint format bench study clean mujoco-gl
 
 setup: $(STAMP)
 
@@ -59,6 +59,11 @@ format: setup
 bench: setup
 	$(PY) -m gmrl_lite bench gm
 	$(PY) -m gmrl_lite bench env
+	$(PY) -m gmrl_lite bench a2c
+
+# The paper's robot-cell study into data/robot_cell/ (resumable: finished runs are kept).
+study: setup
+	$(PY) -m gmrl_lite study robot-cell
 
 clean:
 	rm -rf build runs test-artifacts .pytest_cache
