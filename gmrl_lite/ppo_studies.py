@@ -500,7 +500,9 @@ def verdicts(
             if not base or not x:
                 continue
             lo, hi = difference_ci(x, base)
-            if lo == hi == 0:
+            if min(len(x), len(base)) < 2:
+                verdict = "too few seeds"
+            elif lo == hi == 0:
                 verdict = "no difference"
             else:
                 verdict = (
