@@ -1,6 +1,12 @@
 """Checks for notebooks/10_atari_ram.ipynb."""
 
-PARAMETERS = {"GAME": "ALE/Gopher-v5", "STEPS": 256, "SEED": 1, "NUM_STEPS": 16}
+PARAMETERS = {
+    "GAME": "ALE/Gopher-v5",
+    "STEPS": 256,
+    "SEED": 1,
+    "NUM_STEPS": 16,
+    "MAX_FRAMES": 600,
+}
 BAD_PARAMETERS = {"GAME": "ALE/Pong-v5"}
 BAD_MESSAGE = "parameter GAME must be one of"
 
