@@ -78,8 +78,8 @@ class A2CConfig:
     """training episodes (the paper: 5000)"""
     test_episodes: int = 4000
     """episodes with the trained policy after training, without learning (the paper: 4000)"""
-    num_envs: int = 1
-    """cells stepped together while training (1: the paper's single cell)"""
+    num_envs: int = 16
+    """cells stepped together while training (1: the paper's single cell; more: faster, each update sees more cells)"""
     test_num_envs: int = 64
     """cells stepped together while testing (no learning, so only speed changes)"""
     n_steps: int = 10
@@ -108,7 +108,7 @@ class A2CConfig:
     """AM-WGM rule for λ: improvement (sign-safe) or paper (the pseudo-code)"""
     placement: str = "update"
     """what the mask multiplies: update (Adam's u, the paper) or grad"""
-    reward_scale: float = 1.0
+    reward_scale: float = 0.01
     """rewards are multiplied by this for learning (the records keep the cell's rewards)"""
     explore: float = 0.0
     """while training, each robot acts uniformly at random with this probability (a floor under every action's probability)"""
@@ -122,6 +122,10 @@ class A2CConfig:
     """both robots get the team reward (False: each its own deliveries)"""
     finite_order: bool = False
     """the input buffers hold the work order (20 + 20), so no surplus piece is ever loaded"""
+    split_loading: bool = False
+    """the SCARA loads only WP1 and the 6-axis only WP2 (default: both robots reach both buffers)"""
+    train_start: str = "random"
+    """training episodes start empty, or at random progress of the order (exploring starts); testing always starts empty"""
     test_greedy: bool = False
     """test with the most probable action instead of sampling"""
     layer_stats_every: int = 10
@@ -159,6 +163,12 @@ class A2CConfig:
             if not sizes or not all(isinstance(n, int) and n >= 1 for n in sizes):
                 bad(name, "a non-empty tuple of layer sizes >= 1")
         self.body, self.head = tuple(self.body), tuple(self.head)
+        if self.train_start not in ("empty", "random"):
+            bad("train_start", "'empty' or 'random'")
+        if not 0 <= self.explore < 1:
+            bad("explore", "in [0, 1)")
+        if not self.reward_scale > 0:
+            bad("reward_scale", "a number > 0")
         if self.value_coef < 0 or self.entropy_coef < 0:
             raise ValueError("value_coef and entropy_coef must be >= 0")
 
@@ -281,11 +291,14 @@ class Trainer:
         ]
         self.actors = [NumpyActor(net) for net in self.nets]
         self.rng = np.random.default_rng(c.seed)
-        self.env = self._make_env(c.num_envs)
+        self.env = self._make_env(c.num_envs, c.train_start)
         self.target = self.env.tables.target
         self.obs, _ = self.env.reset(seed=c.seed)
         self.prev_done = np.zeros(c.num_envs, bool)
         self.ep_reward = np.zeros((c.num_envs, 2), np.float64)
+        self.ep_start = self._counts(
+            self.obs
+        )  # pieces delivered when each episode began
         self.episodes_done = 0
         self.updates = 0
         self.episodes: dict[str, list] = {k: [] for k in EPISODE_COLUMNS}
@@ -294,10 +307,15 @@ class Trainer:
         self.layer_rows: list[tuple[int, int, int, dict[str, torch.Tensor]]] = []
         self.layer_names = [[n for n, _ in net.named_parameters()] for net in self.nets]
 
-    def _make_env(self, n: int) -> RobotCellVectorEnv:
+    def _make_env(self, n: int, start: str = "empty") -> RobotCellVectorEnv:
         c = self.config
         return RobotCellVectorEnv(
-            n, step_reward=c.step_reward, shared_reward=c.shared_reward
+            n,
+            step_reward=c.step_reward,
+            shared_reward=c.shared_reward,
+            finite_order=c.finite_order,
+            split_loading=c.split_loading,
+            start=start,
         )
 
     # -- acting -------------------------------------------------------------
@@ -322,10 +340,22 @@ class Trainer:
                 actions[uniform, i] = rng.integers(0, N_ACTIONS, int(uniform.sum()))
         return actions
 
+    def _counts(self, obs: np.ndarray) -> np.ndarray:
+        """Pieces (WP1, WP2) delivered, read off the observations' fractions."""
+        return np.rint(obs[:, 27:29] * self.target).astype(np.int64)
+
     def _record_episode(
-        self, phase: str, index: int, reward: np.ndarray, info: dict, j: int
+        self,
+        phase: str,
+        index: int,
+        reward: np.ndarray,
+        info: dict,
+        j: int,
+        start: np.ndarray,
     ) -> None:
         rec = self.episodes
+        rec["start_wp1"].append(int(start[0]))
+        rec["start_wp2"].append(int(start[1]))
         delivered = info["delivered"][j]
         steps = int(info["steps"][j])
         rec["phase"].append(phase)
@@ -370,7 +400,12 @@ class Trainer:
                 if self.episodes_done < c.episodes:
                     self.episodes_done += 1
                     self._record_episode(
-                        "train", self.episodes_done, self.ep_reward[j], info, j
+                        "train",
+                        self.episodes_done,
+                        self.ep_reward[j],
+                        info,
+                        j,
+                        self.ep_start[j],
                     )
                     steps = int(info["steps"][j])
                     success = self.episodes["success"][-1]
@@ -381,6 +416,9 @@ class Trainer:
                             steps=steps,
                         )
                 self.ep_reward[j] = 0.0
+            reset_now = self.prev_done  # these cells just began a new episode
+            if reset_now.any():
+                self.ep_start[reset_now] = self._counts(self.obs[reset_now])
             self.prev_done = done
             if self.episodes_done >= c.episodes:
                 break
@@ -467,7 +505,9 @@ class Trainer:
             for j in np.flatnonzero(done & ~done_prev):
                 if index < c.test_episodes:
                     index += 1
-                    self._record_episode("test", index, reward[j], info, j)
+                    self._record_episode(
+                        "test", index, reward[j], info, j, np.zeros(2, np.int64)
+                    )
                     if progress is not None:
                         progress.update(1)
                 reward[j] = 0.0
@@ -482,10 +522,12 @@ class Trainer:
             "nets": [net.state_dict() for net in self.nets],
             "opts": [opt.state_dict() for opt in self.opts],
             "rng": self.rng.bit_generator.state,
+            "env_rng": self.env.np_random.bit_generator.state,
             "env": {k: torch.from_numpy(np.array(getattr(env, k))) for k in ENV_STATE},
             "obs": torch.from_numpy(self.obs.copy()),
             "prev_done": torch.from_numpy(self.prev_done.copy()),
             "ep_reward": torch.from_numpy(self.ep_reward.copy()),
+            "ep_start": torch.from_numpy(self.ep_start.copy()),
             "episodes_done": self.episodes_done,
             "updates": self.updates,
             "episodes": self.episodes,
@@ -502,11 +544,13 @@ class Trainer:
         for opt, sd in zip(self.opts, state["opts"], strict=True):
             opt.load_state_dict(sd)
         self.rng.bit_generator.state = state["rng"]
+        self.env.np_random.bit_generator.state = state["env_rng"]
         for k in ENV_STATE:
             setattr(self.env, k, state["env"][k].numpy().copy())
         self.obs = state["obs"].numpy().copy()
         self.prev_done = state["prev_done"].numpy().copy()
         self.ep_reward = state["ep_reward"].numpy().copy()
+        self.ep_start = state["ep_start"].numpy().copy()
         self.episodes_done = state["episodes_done"]
         self.updates = state["updates"]
         self.episodes = {k: list(v) for k, v in state["episodes"].items()}
@@ -518,6 +562,8 @@ class Trainer:
 EPISODE_COLUMNS = (
     "phase",
     "episode",
+    "start_wp1",
+    "start_wp2",
     "steps",
     "reward_scara",
     "reward_six_axis",
@@ -539,7 +585,7 @@ class RunResult:
 
     config: A2CConfig
     episodes: pd.DataFrame
-    """one row per episode: phase (train/test), reward per robot, task time (steps), pieces per type and robot, locked, success, λ"""
+    """one row per episode: phase (train/test), pieces delivered at its start, reward per robot, task time (steps), pieces delivered per type (at the end) and per robot (in it), locked, success, λ"""
     updates: pd.DataFrame
     """one row per update and robot: training episodes done, Σ|M∘u| of the applied update"""
     layers: pd.DataFrame

@@ -106,9 +106,12 @@ def test_a_run_records_its_tables(method):
         range(1, TINY["episodes"] + 1)
     )
     assert (ep.steps >= 1).all() and (ep.wp1 >= 0).all()
-    assert (
-        (ep.wp_scara + ep.wp_six_axis) >= (ep.wp1 + ep.wp2)
-    ).all()  # surplus pieces count per robot
+    here = (ep.wp1 - ep.start_wp1) + (ep.wp2 - ep.start_wp2)
+    assert ((ep.wp_scara + ep.wp_six_axis) >= here).all()  # surplus counts per robot
+    assert (ep[ep.phase == "test"][["start_wp1", "start_wp2"]] == 0).all().all()
+    assert (ep.start_wp1 <= ep.wp1).all() and ep[
+        ep.phase == "train"
+    ].start_wp1.max() > 0
     assert ((ep.lam_scara >= 0) & (ep.lam_scara <= 1)).all()
     up = result.updates
     assert set(up.robot) == {"scara", "six_axis"} and (up.update_abs_sum > 0).all()

@@ -32,18 +32,25 @@ MOVES: tuple[tuple[str, int | None, str | None, str | None], ...] = (
     ("WP1: S1->S2", WP1, "S1", "S2"),
     ("WP1: S2->S3", WP1, "S2", "S3"),
     ("unload WP1: S3->OUT", WP1, "S3", "OUT"),
-    ("load WP2: IN2->S3", WP2, "IN2", "S3"),
-    ("WP2: S3->S2", WP2, "S3", "S2"),
-    ("WP2: S2->S1", WP2, "S2", "S1"),
+    ("load WP2: IN2->S2", WP2, "IN2", "S2"),
+    ("WP2: S2->S3", WP2, "S2", "S3"),
+    ("WP2: S3->S1", WP2, "S3", "S1"),
     ("unload WP2: S1->OUT", WP2, "S1", "OUT"),
     ("home", None, None, None),
 )
-# Which moves each robot reaches: the SCARA stands at IN1, the 6-axis arm at IN2;
-# both reach the three stations (the shared area) and the output buffer.
+# Which moves each robot reaches: both robots reach both input buffers, the
+# three stations (the shared area) and the output buffer, so either can
+# serve any piece; `split_loading=True` gives the SCARA only IN1 and the
+# 6-axis only IN2 (then neither can finish the order alone).
 REACH: tuple[frozenset[int], frozenset[int]] = (
+    frozenset(range(N_ACTIONS)),
+    frozenset(range(N_ACTIONS)),
+)
+SPLIT_REACH: tuple[frozenset[int], frozenset[int]] = (
     frozenset(range(N_ACTIONS)) - {5},
     frozenset(range(N_ACTIONS)) - {1},
 )
+START_MODES = ("empty", "random")
 # Occupancy (S1, S2, S3) <-> integer code c1 + 3 c2 + 9 c3.
 N_OCC = 27
 
@@ -66,6 +73,7 @@ def step_occupancy(
     a0: int,
     a1: int,
     can_load: tuple[bool, bool] = (True, True),
+    reach: tuple[frozenset[int], frozenset[int]] = REACH,
 ) -> tuple[tuple[int, int, int], tuple[bool, bool], tuple[int, int]]:
     """The cell's rules for one step, on the stations only.
 
@@ -82,7 +90,7 @@ def step_occupancy(
 
     def feasible(robot: int, move: int) -> bool:
         name, piece, src, dst = MOVES[move]
-        if piece is None or move not in REACH[robot]:
+        if piece is None or move not in reach[robot]:
             return False
         if src in where and cells[where[src]] != piece:
             return False
@@ -157,8 +165,10 @@ def cell_tables(
     rewards: Rewards = Rewards(),
     shared_reward: bool = True,
     finite_order: bool = False,
+    split_loading: bool = False,
 ) -> CellTables:
     """Build (once per argument set) the cell's transition and reward tables."""
+    reach = SPLIT_REACH if split_loading else REACH
     # the stations' rules, for each of the four feeds (WP1 can be loaded?, WP2?)
     occ_next = np.zeros((4, N_OCC, 100), np.int64)
     moved = np.zeros((4, N_OCC, 100, 2), bool)
@@ -169,7 +179,7 @@ def cell_tables(
         for o_code in range(N_OCC):
             cells = decode_occupancy(o_code)
             for a in range(100):
-                nxt, mv, ot = step_occupancy(cells, a // 10, a % 10, can)
+                nxt, mv, ot = step_occupancy(cells, a // 10, a % 10, can, reach)
                 occ_next[v, o_code, a] = encode_occupancy(nxt)
                 moved[v, o_code, a] = mv
                 out[v, o_code, a] = ot
@@ -286,6 +296,18 @@ def make_state(tables: CellTables, occupancy=(0, 0, 0), delivered=(0, 0)) -> int
             "it is locked or both targets are reached"
         )
     return state
+
+
+def random_delivered(
+    tables: CellTables, rng: np.random.Generator, n: int
+) -> np.ndarray:
+    """`n` random starting counts (WP1, WP2) delivered, each in [0, target],
+    not both complete: the "random" start, a training aid (exploring
+    starts) that lets the robots practise every stage of the order."""
+    t = tables.target
+    d = rng.integers(0, t + 1, size=(n, 2))
+    d[(d == t).all(axis=1)] = 0
+    return d
 
 
 def check_joint_action(action: Any) -> tuple[int, int]:
@@ -463,6 +485,8 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
         target_reward: float = 500.0,
         unequal_fraction: float = 0.75,
         finite_order: bool = False,
+        split_loading: bool = False,
+        start: str = "empty",
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -479,7 +503,12 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
             output_reward=output_reward,
             target_reward=target_reward,
             unequal_fraction=unequal_fraction,
+            finite_order=finite_order,
+            split_loading=split_loading,
         )
+        if start not in START_MODES:
+            raise ValueError(f"start must be one of {START_MODES}, got {start!r}")
+        self.start = start
         if (
             isinstance(max_episode_steps, bool)
             or not isinstance(max_episode_steps, int)
@@ -530,9 +559,14 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"unknown reset options {sorted(unknown)}; allowed: occupancy, delivered"
             )
         t = self.tables
-        self._state = make_state(
-            t, options.get("occupancy", (0, 0, 0)), options.get("delivered", (0, 0))
-        )
+        delivered = options.get("delivered")
+        if delivered is None:
+            delivered = (
+                random_delivered(t, self.np_random, 1)[0]
+                if self.start == "random"
+                else (0, 0)
+            )
+        self._state = make_state(t, options.get("occupancy", (0, 0, 0)), delivered)
         self._steps = 0
         self._done = False
         occ = self.occupancy  # pieces in the cell or already delivered were loaded
@@ -594,6 +628,7 @@ def tables_from_kwargs(
     target_reward: float = 500.0,
     unequal_fraction: float = 0.75,
     finite_order: bool = False,
+    split_loading: bool = False,
 ) -> CellTables:
     """Check the cell's arguments and return its (cached) tables."""
     if (
@@ -629,4 +664,6 @@ def tables_from_kwargs(
         target=float(target_reward),
         unequal_fraction=float(unequal_fraction),
     )
-    return cell_tables(target, rewards, bool(shared_reward), bool(finite_order))
+    return cell_tables(
+        target, rewards, bool(shared_reward), bool(finite_order), bool(split_loading)
+    )

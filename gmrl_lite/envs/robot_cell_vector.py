@@ -20,9 +20,11 @@ from gymnasium.vector.utils import batch_space
 from gmrl_lite.envs.robot_cell import (
     N_ACTIONS,
     N_OBS,
+    N_OCC,
     RobotCellEnv,
     decode_occupancy,
     make_state,
+    random_delivered,
 )
 
 
@@ -75,6 +77,7 @@ class RobotCellVectorEnv(VectorEnv):
         self.single_observation_space = spaces.Box(0.0, 1.0, (N_OBS,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self._start = self.tables.initial_state
+        self.start = self._single.start
         self._state = None
 
     def _infos(self, rpr: np.ndarray) -> dict[str, Any]:
@@ -105,11 +108,17 @@ class RobotCellVectorEnv(VectorEnv):
         )
         n = self.num_envs
         self._state = np.full(n, start, np.int64)
+        if self.start == "random" and not options:
+            self._state[:] = self._random_starts(n)
         self._steps = np.zeros(n, np.int32)
         self._by_robot = np.zeros((n, 2), np.int64)
         self._prev_done = np.zeros(n, bool)
         rpr = np.zeros((n, 2), np.float32)
         return self.tables.obs[self._state], self._infos(rpr)
+
+    def _random_starts(self, n: int) -> np.ndarray:
+        d = random_delivered(self.tables, self.np_random, n)
+        return N_OCC * (d[:, 0] + (self.tables.target + 1) * d[:, 1])
 
     def _check_actions(self, action: Any) -> np.ndarray:
         a = np.asarray(action)
@@ -145,7 +154,11 @@ class RobotCellVectorEnv(VectorEnv):
             rpr[truncated] += self.truncated_reward
         done = self._prev_done
         if done.any():  # next-step autoreset: these cells ignore their action
-            state[done] = self._start
+            state[done] = (
+                self._random_starts(int(done.sum()))
+                if self.start == "random"
+                else self._start
+            )
             reward[done] = 0.0
             rpr[done] = 0.0
             terminated[done] = False

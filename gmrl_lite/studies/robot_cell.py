@@ -55,13 +55,10 @@ def study_configs(
     """(group, config) of every run of the study: `group` is "methods" or
     "network size"."""
     base = {**BUDGETS[budget], **overrides}
-    runs = [
-        ("methods", A2CConfig(method=m, seed=s, **base))
-        for m in METHODS
-        for s in range(seeds)
-    ]
-    for method, lam in (("wogm", 0.5), ("m-wgm", 0.5), ("m-wgm", 0.75)):
-        for s in range(seeds):
+    runs = []
+    for s in range(seeds):  # seed by seed, so a study cut short is balanced
+        runs += [("methods", A2CConfig(method=m, seed=s, **base)) for m in METHODS]
+        for method, lam in (("wogm", 0.5), ("m-wgm", 0.5), ("m-wgm", 0.75)):
             runs.append(
                 (
                     "network size",
