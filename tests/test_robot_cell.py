@@ -1,4 +1,5 @@
-"""The robot cell: API conformance, every reward, locks, invariants, vector = single."""
+"""The robot cell: API conformance, every reward, locks, no dead ends, invariants,
+the arguments (split loading, finite order, random starts), vector = single."""
 
 from __future__ import annotations
 
@@ -24,11 +25,16 @@ from gmrl_lite.envs.controllers import (
     RandomController,
     RuleBasedController,
     evaluate,
-    facing,
     run_episode,
 )
 from gmrl_lite.envs.optimal import optimal_plan, optimal_task_time, reachable_states
-from gmrl_lite.envs.robot_cell import LOCKED_OCCUPANCIES, WP1, WP2, decode_occupancy
+from gmrl_lite.envs.robot_cell import (
+    LOCKED_OCCUPANCIES,
+    WP1,
+    WP2,
+    decode_occupancy,
+    encode_occupancy,
+)
 from gmrl_lite.envs.robot_cell_pz import RobotCellParallelEnv
 
 STEP = -0.1
@@ -89,9 +95,60 @@ def test_docstring_example_runs():
 
 # ---------------------------------------------------------------- locks
 LOCK_PATHS = {
-    (WP1, WP1, WP2): [(1, 5), (2, 0), (1, 0)],  # WP1 into S2, another WP1 into S1
-    (WP1, WP2, WP2): [(1, 5), (0, 6), (0, 5)],  # WP2 into S2, another WP2 into S3
+    # WP1 into S1, WP2 into S2; WP2 on to S3; WP1 on to S2; another WP1 into S1
+    (WP1, WP1, WP2): [(1, 5), (0, 6), (2, 0), (1, 0)],
+    # WP1 into S1, WP2 into S2; WP2 on to S3; another WP2 into S2
+    (WP1, WP2, WP2): [(1, 5), (0, 6), (0, 5)],
 }
+
+
+def occupancy_graph() -> dict[int, set[int]]:
+    """occupancy code -> the codes one joint move leads to (the stations only)."""
+    step = robot_cell.step_occupancy
+    return {
+        o: {
+            encode_occupancy(step(decode_occupancy(o), a // 10, a % 10)[0])
+            for a in range(100)
+        }
+        for o in range(27)
+    }
+
+
+def test_moves_follow_the_two_routes():
+    names = [m[0] for m in robot_cell.MOVES]
+    assert names == [
+        "wait",
+        "load WP1: IN1->S1",
+        "WP1: S1->S2",
+        "WP1: S2->S3",
+        "unload WP1: S3->OUT",
+        "load WP2: IN2->S2",
+        "WP2: S2->S3",
+        "WP2: S3->S1",
+        "unload WP2: S1->OUT",
+        "home",
+    ]
+    route = {WP1: ["IN1"], WP2: ["IN2"]}
+    for _, piece, src, dst in robot_cell.MOVES:
+        if piece is not None:
+            assert route[piece][-1] == src
+            route[piece].append(dst)
+    assert route == {
+        WP1: ["IN1", "S1", "S2", "S3", "OUT"],
+        WP2: ["IN2", "S2", "S3", "S1", "OUT"],
+    }
+    env = RobotCellEnv()
+    for piece, path in ((WP1, [1, 2, 3, 4]), (WP2, [5, 6, 7, 8])):
+        env.reset()
+        seen = []
+        for move in path:
+            env.step((move, 0))
+            seen.append(env.occupancy)
+        stations = [
+            next((k for k, c in enumerate(o) if c == piece), None) for o in seen
+        ]
+        assert stations == ([0, 1, 2, None] if piece == WP1 else [1, 2, 0, None])
+        assert env.delivered == ((1, 0) if piece == WP1 else (0, 1))
 
 
 @pytest.mark.parametrize("locked", LOCKED_OCCUPANCIES)
@@ -103,6 +160,12 @@ def test_both_locked_states_are_reached_and_end_with_minus_100(locked):
     assert reward == pytest.approx(STEP - 100)
     with pytest.raises(gym.error.ResetNeeded):
         env.step((0, 0))
+    # the paths are shortest: no fewer joint moves reach the lock
+    graph, frontier, depth = occupancy_graph(), {0}, 0
+    while encode_occupancy(locked) not in frontier:
+        frontier = set().union(*(graph[o] for o in frontier))
+        depth += 1
+    assert depth == len(LOCK_PATHS[locked])
 
 
 def test_exactly_two_locked_states_and_they_are_reachable():
@@ -116,22 +179,31 @@ def test_exactly_two_locked_states_and_they_are_reachable():
     assert {decode_occupancy(o) for o in np.unique(t.occupancy[reached])} == locked
 
 
-def test_facing_pieces_are_exactly_the_dead_ends():
-    # occupancies from which the cell can be emptied again (and so go on forever)
-    step = robot_cell.step_occupancy
-    nxt = {
-        o: {
-            robot_cell.encode_occupancy(step(decode_occupancy(o), a // 10, a % 10)[0])
-            for a in range(100)
-        }
-        for o in range(27)
-    }
-    live = {0}
-    while grown := {o for o in range(27) if nxt[o] & live} - live:
+def test_no_dead_ends_the_cell_can_be_emptied_from_every_unlocked_occupancy():
+    graph = occupancy_graph()
+    live = {0}  # occupancies from which the empty cell is reachable
+    while grown := {o for o in range(27) if graph[o] & live} - live:
         live |= grown
     dead = {decode_occupancy(o) for o in set(range(27)) - live}
-    assert dead == {c for c in map(decode_occupancy, range(27)) if facing(c)}
-    assert len(dead) == 7 and set(LOCKED_OCCUPANCIES) <= dead
+    assert dead == set(LOCKED_OCCUPANCIES)
+
+
+@pytest.mark.parametrize("finite_order", [False, True])
+@pytest.mark.parametrize("split_loading", [False, True])
+def test_no_dead_ends_every_reachable_state_can_still_finish(
+    finite_order, split_loading
+):
+    t = robot_cell.cell_tables(finite_order=finite_order, split_loading=split_loading)
+    nxt = t.next_state.reshape(t.n_states, 100)
+    can_finish = (t.delivered == t.target).all(axis=1)
+    while True:  # grow backwards from the goal states
+        grown = can_finish | (can_finish[nxt].any(axis=1) & ~t.done)
+        if (grown == can_finish).all():
+            break
+        can_finish = grown
+    reached = reachable_states(t)
+    assert not (reached & ~t.done & ~can_finish).any()
+    assert (reached & t.locked).any()  # locking is still possible
 
 
 # ---------------------------------------------------------------- rewards
@@ -149,6 +221,9 @@ def test_output_reward_for_each_delivered_piece():
     )
     assert env.delivered == (0, 1) and reward == pytest.approx(STEP + 50)
     assert list(info["delivered_by_robot"]) == [1, 0]
+    _, reward, _, _, info = play(env, [(0, 5), (0, 6), (0, 7), (0, 8)])  # WP2's route
+    assert env.delivered == (0, 1) and reward == pytest.approx(STEP + 50)
+    assert list(info["delivered_by_robot"]) == [0, 1]
 
 
 def test_unequal_penalty_when_one_type_finishes_far_ahead():
@@ -219,22 +294,144 @@ def test_shared_rewards_by_default_and_own_rewards_as_an_option():
 
 
 # ---------------------------------------------------------------- rules
-def test_reach_each_robot_loads_only_its_own_buffer():
+def test_reach_both_robots_reach_every_move_by_default():
+    assert robot_cell.REACH == (frozenset(range(10)), frozenset(range(10)))
     env = RobotCellEnv()
-    play(env, [(5, 1)])
+    play(env, [(5, 1)])  # the SCARA loads WP2, the 6-axis WP1
+    assert env.occupancy == (WP1, WP2, 0)
+    for robot in (0, 1):  # either robot alone takes a piece of each type through
+        for path in ([1, 2, 3, 4], [5, 6, 7, 8]):
+            env.reset()
+            for move in path:
+                _, _, _, _, info = env.step((move, 0) if robot == 0 else (0, move))
+            assert env.delivered in ((1, 0), (0, 1))
+            assert info["delivered_by_robot"][robot] == 1
+
+
+def test_split_loading_each_robot_loads_only_its_own_buffer():
+    env = RobotCellEnv(split_loading=True)
+    play(env, [(5, 1)])  # neither reaches that buffer: nothing moves
     assert env.occupancy == (0, 0, 0)
     play(env, [(1, 5)])
-    assert env.occupancy == (WP1, 0, WP2)
+    assert env.occupancy == (WP1, WP2, 0)
+    # the rest of the route is shared: the SCARA takes the WP2 on, the 6-axis the WP1
+    _, _, _, _, info = play(
+        env, [(6, 0), (0, 2), (7, 3), (8, 4)], occupancy=(0, WP2, 0)
+    )
+    assert env.delivered == (0, 1)
+    t = robot_cell.cell_tables(split_loading=True)
+    moved = t.moved.reshape(t.n_states, 10, 10, 2)
+    assert not moved[:, 5, :, 0].any() and not moved[:, :, 1, 1].any()
+    assert moved[:, 1, :, 0].any() and moved[:, :, 5, 1].any()
+    # neither robot alone can finish: the other's type never enters
+    for robot, missing in ((0, WP2), (1, WP1)):
+        env.reset()
+        for a in range(1, 9):
+            env.step((a, 0) if robot == 0 else (0, a))
+            assert missing not in env.occupancy
 
 
 def test_conflict_on_a_shared_station_serves_the_scara():
     env = RobotCellEnv()
-    _, _, _, _, info = play(env, [(4, 3)], occupancy=(0, WP1, WP1))  # both touch S3
-    assert env.occupancy == (0, WP1, 0) and list(info["delivered_by_robot"]) == [1, 0]
+    play(env, [(2, 5)], occupancy=(WP1, 0, 0))  # both feasible, both want S2
+    assert env.occupancy == (0, WP1, 0)
+    play(env, [(5, 2)], occupancy=(WP1, 0, 0))  # now the SCARA's load wins
+    assert env.occupancy == (WP1, WP2, 0)
+    play(env, [(7, 1)], occupancy=(0, 0, WP2))  # both want S1
+    assert env.occupancy == (WP2, 0, 0)
     play(env, [(2, 2)], occupancy=(WP1, 0, 0))  # the same move twice: done once
     assert env.occupancy == (0, WP1, 0)
-    play(env, [(8, 4)], occupancy=(WP2, 0, WP1))  # disjoint stations: both move
+    _, _, _, _, info = play(env, [(8, 4)], occupancy=(WP2, 0, WP1))  # disjoint
     assert env.occupancy == (0, 0, 0) and env.delivered == (1, 1)
+    assert list(info["delivered_by_robot"]) == [1, 1]
+    play(env, [(4, 3)], occupancy=(0, WP1, WP1))  # S3 is taken at the step's start
+    assert env.occupancy == (0, WP1, 0)
+
+
+# ---------------------------------------------------------------- finite order
+def test_finite_order_never_loads_beyond_the_target():
+    env = RobotCellEnv(finite_order=True)
+    play(env, [(1, 5)], delivered=(19, 20))  # one WP1 left, no WP2
+    assert env.occupancy == (WP1, 0, 0)
+    last = [(1, 0), (2, 0), (3, 0), (1, 5)]  # the last WP1 goes in and on to S3
+    play(env, last, delivered=(19, 20))
+    assert env.occupancy == (0, 0, WP1)  # nothing is left to load
+    env = RobotCellEnv()  # the default feeder never runs empty
+    play(env, last, delivered=(19, 20))
+    assert env.occupancy == (WP1, WP2, WP1)
+    # exhaustively: from every reachable state, no joint move loads a surplus piece
+    t = robot_cell.cell_tables(finite_order=True)
+    reached = np.flatnonzero(reachable_states(t))
+    cells = np.array([decode_occupancy(o) for o in range(27)])[t.occupancy[reached]]
+    in_cell = np.stack([(cells == WP1).sum(1), (cells == WP2).sum(1)], -1)
+    loaded = t.loaded.reshape(t.n_states, 100, 2)[reached]
+    total = t.delivered[reached][:, None] + in_cell[:, None] + loaded
+    assert total.max() <= t.target
+    assert not t.surplus.reshape(t.n_states, 100, 2)[reached].any()
+
+
+def test_finite_order_episode_has_no_surplus():
+    env = RobotCellEnv(finite_order=True, start="random")
+    controller = RuleBasedController()
+    for seed in range(5):
+        obs, info = env.reset(seed=seed)
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(controller(obs))
+            assert (info["loaded"] <= 20).all() and not info["surplus"].any()
+            done = terminated or truncated
+        assert list(info["delivered"]) == [20, 20] and list(info["loaded"]) == [20, 20]
+
+
+# ---------------------------------------------------------------- random starts
+def test_random_start_is_seeded_in_range_never_complete_and_empty():
+    env = RobotCellEnv(start="random")
+    first = [env.reset(seed=s)[1]["delivered"].tolist() for s in range(50)]
+    again = [env.reset(seed=s)[1]["delivered"].tolist() for s in range(50)]
+    assert first == again and len({tuple(d) for d in first}) > 40
+    env.reset(seed=0)
+    starts = []
+    for _ in range(2000):
+        obs, info = env.reset()
+        assert env.occupancy == (0, 0, 0) and obs[:27].argmax() == 0
+        np.testing.assert_allclose(obs[27:], info["delivered"] / 20)
+        assert list(info["loaded"]) == list(info["delivered"])
+        starts.append(env.delivered)
+    d = np.array(starts)
+    assert d.min() == 0 and d.max() == 20 and not (d == 20).all(axis=1).any()
+    assert (d[:, 0] == 20).any() and (d[:, 1] == 20).any()  # one type done is possible
+    # an explicit reset option wins over the random start
+    env.reset(options={"delivered": (3, 4)})
+    assert env.delivered == (3, 4)
+    # the default start is the empty cell with nothing delivered
+    assert RobotCellEnv().reset(seed=1)[1]["delivered"].tolist() == [0, 0]
+
+
+def test_bad_start_is_rejected_clearly():
+    with pytest.raises(ValueError, match=r"start must be one of \('empty', 'random'\)"):
+        RobotCellEnv(start="full")
+
+
+def test_vector_env_random_starts_on_reset_and_autoreset():
+    def run(seed):
+        envs = make_robot_cell_vec(8, seed=seed, start="random", max_episode_steps=30)
+        obs, _ = envs.reset(seed=seed)
+        starts = [obs.copy()]
+        done = np.zeros(8, bool)
+        for _ in range(200):
+            obs, reward, term, trunc, info = envs.step(RuleBasedController()(obs))
+            if done.any():  # the autoreset step: a fresh random start
+                assert (obs[done, 0] == 1).all() and (reward[done] == 0).all()
+                assert (info["steps"][done] == 0).all()
+                assert not ((obs[done, 27:] == 1).all(axis=1)).any()
+                starts.append(obs[done].copy())
+            done = term | trunc
+        return np.concatenate(starts)
+
+    starts = run(0)
+    np.testing.assert_array_equal(starts, run(0))
+    assert len(starts) > 16 and len({tuple(s) for s in starts[:, 27:]}) > 10
+    assert not np.array_equal(starts[:8], run(1)[:8])
 
 
 @settings(max_examples=60, deadline=None)
@@ -372,27 +569,54 @@ def test_bad_reset_options_are_rejected_clearly():
 # ---------------------------------------------------------------- references
 def test_optimal_task_time_is_exact_and_replays():
     plan = optimal_plan()
-    assert optimal_task_time() == len(plan) == 84
+    assert optimal_task_time() == len(plan) == 83
     env = RobotCellEnv()
     _, _, terminated, _, info = play(env, plan)
-    assert terminated and list(info["delivered"]) == [20, 20] and info["steps"] == 84
-    # S2 is touched twice by every piece and by at most one move per step
-    assert len(plan) >= 2 * 40
+    assert terminated and list(info["delivered"]) == [20, 20] and info["steps"] == 83
+    # every piece makes 6 station touches (load 1, two moves 2 each, unload 1),
+    # and a step serves at most one move per station: at least 240 / 3 steps
+    assert len(plan) >= 40 * 6 // 3
+    for kwargs in ({"split_loading": True}, {"finite_order": True}):
+        assert optimal_task_time(robot_cell.cell_tables(**kwargs)) == 83
 
 
 def test_optimum_of_a_smaller_cell():
-    # one of each: a WP2 may never stand right of a WP1, so the two pieces pass
-    # through one after the other, 4 moves each
-    assert optimal_task_time(robot_cell.cell_tables(target=1)) == 8
+    # one of each, 8 moves in all: the two pieces overlap, two moves per step
+    # from the second step on (e.g. WP2 enters S2, then WP1 enters S1 while
+    # the WP2 moves on to S3), so 6 steps, not 8
+    plan = optimal_plan(robot_cell.cell_tables(target=1))
+    assert len(plan) == 6
+    env = RobotCellEnv(target=1)
+    _, reward, terminated, _, info = play(env, plan)
+    assert terminated and list(info["delivered"]) == [1, 1]
 
 
 def test_references_order_random_rule_based_optimal():
     rule = run_episode(RobotCellEnv(), RuleBasedController())
     assert rule["delivered"] == [20, 20] and not rule["locked"]
-    assert optimal_task_time() <= rule["task_time"] < 1000
+    assert rule["task_time"] == 86 and optimal_task_time() == 83
     random = evaluate(RandomController(0), 200, seed=0)
     assert len(random["task_time"]) == 200 and not random["success"].any()
     assert random["locked"].mean() > 0.9
+
+
+def test_rule_based_controller_finishes_from_every_start():
+    # every delivered count (the random starts), never locking, no surplus
+    controller = RuleBasedController()
+    for d1 in range(21):
+        for d2 in range(21):
+            if d1 == d2 == 20:
+                continue
+            env = RobotCellEnv(finite_order=True)
+            obs, _ = env.reset(options={"delivered": (d1, d2)})
+            done = False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(controller(obs))
+                done = terminated or truncated
+            assert terminated and not info["locked"], (d1, d2)
+            assert list(info["delivered"]) == [20, 20]
+    batch = controller(np.stack([obs, obs]))
+    assert batch.shape == (2, 2) and batch.dtype.kind == "i"
 
 
 # ---------------------------------------------------------------- rendering, bench

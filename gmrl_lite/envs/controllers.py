@@ -2,11 +2,13 @@
 
 `RandomController` picks each robot's move uniformly: the floor a learner
 must beat.  `RuleBasedController` is a hand-written supervisor: among the
-100 joint moves it takes the one that advances work pieces furthest, never
-lets a WP1 stand upstream of (left of) a WP2 - two such pieces face each
-other on the line and can never pass, so the cell is bound to lock - and
-favours the type that lags behind.  Both map an observation (29,) to a joint
-action (2,), or a batch (N, 29) to (N, 2).
+100 joint moves it never takes one that locks the cell, prefers unloading,
+then advancing, then loading, loads only types still short of their target
+and lets the lagging type go first.  With the routes of `robot_cell` (no
+dead ends) that is enough: from the empty cell it delivers the 20 + 20
+order in 86 steps (the optimum is 83, `optimal.optimal_task_time`).  Both
+map an observation (29,) to a joint action (2,), or a batch (N, 29) to
+(N, 2).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 
 from gmrl_lite.envs.robot_cell import (
     EMPTY,
+    LOCKED_OCCUPANCIES,
     MOVES,
     N_ACTIONS,
     N_OCC,
@@ -27,20 +30,15 @@ from gmrl_lite.envs.robot_cell import (
     step_occupancy,
 )
 
-
-def facing(cells: tuple[int, int, int]) -> bool:
-    """A WP1 left of a WP2: they can never pass, every path ends locked.
-
-    True for the two locked states and for five dead ends that are not
-    locked yet (a move is possible, but none leads out).
-    """
-    wp1 = [k for k, c in enumerate(cells) if c == WP1]
-    wp2 = [k for k, c in enumerate(cells) if c == WP2]
-    return bool(wp1 and wp2 and min(wp1) < max(wp2))
-
-
-# How far a move takes its piece along its route (loads 1 ... unloads 4).
-_PROGRESS = {0: 0, 1: 1, 2: 2, 3: 3, 4: 4, 5: 1, 6: 2, 7: 3, 8: 4, 9: 0}
+# What a move that runs is worth: unloading first, then advancing, then
+# loading; waiting and homing are worth nothing.
+_VALUE = [
+    0 if piece is None else 100 if dst == "OUT" else 1 if src in ("IN1", "IN2") else 10
+    for _, piece, src, dst in MOVES
+]
+_LOADS = {
+    m: piece for m, (_, piece, src, _) in enumerate(MOVES) if src in ("IN1", "IN2")
+}
 
 
 class RandomController:
@@ -55,47 +53,45 @@ class RandomController:
         return self.rng.integers(0, N_ACTIONS, size=shape)
 
 
-def _score_table() -> np.ndarray:
-    """score[occ, lagging type, joint action]; -inf for moves into a dead end.
+def _best_table() -> np.ndarray:
+    """best[occ, lagging type, open types]: the rule-based joint action.
 
-    Each move scores 10 per stage its piece advances (load 1 ... unload 4),
-    +5 if it moves the lagging type; loading the leading type is vetoed, so
-    the types take turns and stay level.
+    `open types` is a 2-bit mask (1: WP1 still short of its target, 2: WP2).
+    A joint action scores the `_VALUE` of the moves that run, +0.5 for
+    loading the lagging type; moves into a locked state and loads of a
+    finished type are never taken.
     """
-    score = np.zeros((N_OCC, 3, 100))
+    score = np.full((N_OCC, 3, 4, 100), -np.inf)
     for occ in range(N_OCC):
         cells = decode_occupancy(occ)
         for a in range(100):
             nxt, moved, _ = step_occupancy(cells, a // 10, a % 10)
-            if facing(nxt):
-                score[occ, :, a] = -np.inf
+            if nxt in LOCKED_OCCUPANCIES:
                 continue
+            ran = [m for r, m in enumerate((a // 10, a % 10)) if moved[r]]
+            loads = [_LOADS[m] for m in ran if m in _LOADS]
             for lag in (EMPTY, WP1, WP2):
-                value = 0.0
-                for robot, move in enumerate((a // 10, a % 10)):
-                    if not moved[robot]:
+                for open_types in range(4):
+                    if any(not open_types & piece for piece in loads):
                         continue
-                    piece = MOVES[move][1]
-                    value += 10 * _PROGRESS[move] + (5 if piece == lag else 0)
-                    if _PROGRESS[move] == 1 and lag not in (EMPTY, piece):
-                        value -= 1000
-                score[occ, lag, a] = value
-    return score
+                    value = sum(_VALUE[m] for m in ran) + 0.5 * loads.count(lag)
+                    score[occ, lag, open_types, a] = value
+    return score.argmax(axis=-1)
 
 
 class RuleBasedController:
-    """A hand-written supervisor: greedy progress, no dead ends, keep types level."""
+    """A hand-written supervisor: never lock, unload > advance > load, keep types level."""
 
     def __init__(self) -> None:
-        self.score = _score_table()
-        self.best = self.score.argmax(axis=-1)  # (27, 3) joint action
+        self.best = _best_table()  # (27, 3, 4) joint action
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs)
         occ = obs[..., :27].argmax(-1)
         f1, f2 = obs[..., 27], obs[..., 28]
         lag = np.where(f1 < f2, WP1, np.where(f2 < f1, WP2, EMPTY))
-        a = self.best[occ, lag]
+        open_types = (f1 < 1).astype(int) * WP1 + (f2 < 1).astype(int) * WP2
+        a = self.best[occ, lag, open_types]
         return np.stack([a // 10, a % 10], axis=-1)
 
 

@@ -3,6 +3,14 @@
 This module is the one source of truth for the cell: its layout, its rules
 (`step_occupancy`), the precomputed tables every other module (vector env,
 PettingZoo env, controllers, optimal search) reads, and `RobotCellEnv`.
+
+The routes: WP1 IN1 -> S1 -> S2 -> S3 -> OUT, WP2 IN2 -> S2 -> S3 -> S1 -> OUT.
+They keep the paper's two locked states, (S1, S2, S3) = (WP1, WP1, WP2) and
+(WP1, WP2, WP2), and have no dead ends: from every other occupancy the cell
+can still be emptied.  The first design, with opposite routes (WP2 S3 -> S2
+-> S1), had five dead ends besides the two locks (a WP1 left of a WP2 could
+never pass it), and two-robot A2C learners collapsed to delivering one
+work-piece type only.
 """
 
 from __future__ import annotations
@@ -334,18 +342,20 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
 
     Two robots, a SCARA (robot 0) and a 6-axis arm (robot 1), move two kinds
     of work piece through three handling stations into an output buffer.
-    WP1 goes IN1 -> S1 -> S2 -> S3 -> OUT; WP2 goes the opposite way,
-    IN2 -> S3 -> S2 -> S1 -> OUT, so the two streams share every station and
-    meet head-on in S2.  The task: deliver 20 WP1 and 20 WP2 in as few steps
-    as possible without locking the cell.  The paper's simulator was never
-    published; this is the project's reading of it (SPEC §3).
+    WP1 goes IN1 -> S1 -> S2 -> S3 -> OUT; WP2 goes IN2 -> S2 -> S3 -> S1 ->
+    OUT, so both streams use every station and run the same way through
+    S2 -> S3.  The task: deliver 20 WP1 and 20 WP2 in as few steps as possible
+    without locking the cell.  The paper's simulator was never published;
+    this is the project's reading of it (SPEC §3).
 
     ```
-              IN1 (WP1)                      IN2 (WP2)
-                 |                              |
-       SCARA    [S1] <------> [S2] <------> [S3]    6-axis
-      (robot 0)   |   shared handling area    |    (robot 1)
-                  +---- WP2 --> OUT <-- WP1 --+
+                IN1 (WP1)      IN2 (WP2)
+                    |              |
+                    v              v
+     SCARA        [S1] --WP1--> [S2] --WP1, WP2--> [S3]      6-axis
+    (robot 0)     ^  |      shared handling area    | |    (robot 1)
+                  |  +--WP2--> [OUT] <-----WP1------+ |
+                  +--------------WP2------------------+
     ```
 
     ## Action Space
@@ -355,26 +365,28 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
     | Num | Move                    | SCARA | 6-axis |
     |-----|-------------------------|-------|--------|
     | 0   | wait                    | yes   | yes    |
-    | 1   | load WP1: IN1 -> S1     | yes   | no     |
+    | 1   | load WP1: IN1 -> S1     | yes   | yes (no with `split_loading`) |
     | 2   | WP1: S1 -> S2           | yes   | yes    |
     | 3   | WP1: S2 -> S3           | yes   | yes    |
     | 4   | unload WP1: S3 -> OUT   | yes   | yes    |
-    | 5   | load WP2: IN2 -> S3     | no    | yes    |
-    | 6   | WP2: S3 -> S2           | yes   | yes    |
-    | 7   | WP2: S2 -> S1           | yes   | yes    |
+    | 5   | load WP2: IN2 -> S2     | yes (no with `split_loading`) | yes |
+    | 6   | WP2: S2 -> S3           | yes   | yes    |
+    | 7   | WP2: S3 -> S1           | yes   | yes    |
     | 8   | unload WP2: S1 -> OUT   | yes   | yes    |
     | 9   | home (idle)             | yes   | yes    |
 
-    The route needs eight moves; the paper gives each robot ten, so two are
-    idle (wait, home).  **Reach**: each robot loads only from the input
-    buffer beside it, so neither can finish the task alone.  A move whose
-    source lacks the right piece, whose destination is taken, or which the
-    robot cannot reach is refused by the supervisory controller: nothing moves
-    (a wasted step).  **Handling time**: every move takes one step; the
-    29-number observation has no timers, so longer handling would make it
-    non-Markov.  **Conflicts**: both moves are checked against the occupancy
-    at the start of the step; if both are feasible and touch a common station,
-    the SCARA is served and the 6-axis move is refused.
+    The two routes need eight moves; the paper gives each robot ten, so two
+    are idle (wait, home).  **Reach**: by default both robots reach both
+    input buffers, the three stations and the output buffer, so either can
+    serve any piece; `split_loading=True` lets the SCARA load only from IN1
+    and the 6-axis only from IN2, so neither can finish the task alone.  A
+    move whose source lacks the right piece, whose destination is taken, or
+    which the robot cannot reach is refused by the supervisory controller:
+    nothing moves (a wasted step).  **Handling time**: every move takes one
+    step; the 29-number observation has no timers, so longer handling would
+    make it non-Markov.  **Conflicts**: both moves are checked against the
+    occupancy at the start of the step; if both are feasible and touch a
+    common station, the SCARA is served and the 6-axis move is refused.
 
     ## Observation Space
 
@@ -401,34 +413,49 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
     is -0.1 because with -1 a 1000-step episode costs -1000, ten times the
     locked penalty, so a poor policy would learn that locking the cell early
     pays; with -0.1 a full episode of waiting costs as much as locking once.
-    Pass `step_reward=-1.0` for the table's value.  The input buffers never
-    run empty (a real cell's feeder refills them), so a piece delivered after
-    its type reached the target is surplus: it earns nothing.  Rewards are
-    shared by default (`shared_reward=True`): the cell is cooperative and
-    both robots get the team reward `reward`.  With `shared_reward=False`
-    each robot gets the step penalty, +50 for the pieces *it* delivered, and
-    the shared events (locked, unequal, target, truncated);
-    `info["reward_per_robot"]` always holds the two robots' rewards.
+    Pass `step_reward=-1.0` for the table's value.  By default the input
+    buffers never run empty (a real cell's feeder refills them), so a piece
+    delivered after its type reached the target is surplus: it earns
+    nothing.  With `finite_order=True` the buffers hold exactly the work
+    order: a type is no longer loaded once delivered plus in-cell pieces
+    reach its target, so there is never a surplus.  Rewards are shared by
+    default (`shared_reward=True`): the cell is cooperative and both robots
+    get the team reward `reward`.  With `shared_reward=False` each robot gets
+    the step penalty, +50 for the pieces *it* delivered, and the shared
+    events (locked, unequal, target, truncated); `info["reward_per_robot"]`
+    always holds the two robots' rewards.
 
     ## Starting State
 
-    All stations empty, nothing delivered.  There is no randomness in the
-    cell; `reset(options={"occupancy": (c1, c2, c3), "delivered": (d1, d2)})`
-    starts elsewhere (not in a finished cell).
+    `start="empty"` (default): all stations empty, nothing delivered; there
+    is no randomness in the cell.  `start="random"`: the stations are empty
+    and the delivered counts are drawn from `self.np_random`, each uniform in
+    [0, target], not both complete (`random_delivered`): exploring starts, a
+    training aid that lets learners practise every stage of the order (the
+    A2C trainer uses it; tests and evaluation start empty).
+    `reset(options={"occupancy": (c1, c2, c3), "delivered": (d1, d2)})`
+    starts elsewhere (not in a finished cell); a given `delivered` overrides
+    the random draw.
 
     ## Episode End
 
     1. Termination: a locked state, where no move is possible:
        (S1, S2, S3) = (WP1, WP1, WP2) or (WP1, WP2, WP2) - the only two.
+       In both, the pieces in S1, S2 and S3 each wait for the next station,
+       which is taken.  With `finite_order=True` a cell where nothing can
+       move any more (the last piece of a type blocked) also counts as locked.
     2. Termination: both targets reached.
     3. Truncation: `max_episode_steps` (1000) steps taken (reward -100 added).
        The truncation is the env's own, because it carries a reward.
 
-    Five further occupancies are dead ends, not yet locked: whenever a WP1
-    stands left of a WP2 the two face each other and can never pass, so
-    unless the last pieces finish first, every path ends in a lock
-    (`controllers.facing`).  Learning to keep the
-    two streams apart is the cell's coordination problem.
+    There are no dead ends: from every reachable state that is not locked,
+    both targets can still be reached.  The routes were chosen for that,
+    keeping the paper's two locked states; the first design (WP2 the opposite
+    way, S3 -> S2 -> S1) had five dead-end occupancies (a WP1 left of a WP2
+    could never pass it), and A2C learners collapsed to delivering one type
+    only.  Avoiding the two locks (filling S1 and S2 while S3 holds a WP2) is
+    the cell's coordination problem.  The optimal task time is 83 steps
+    (`gmrl_lite.envs.optimal`).
 
     `info` after each step: `reward_per_robot` (2,), `delivered` per type (2,),
     `delivered_by_robot` (2,), `loaded` per type (2,), `surplus` per type
@@ -436,14 +463,17 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Arguments
 
-    | Parameter           | Type  | Default | Description                          |
-    |---------------------|-------|---------|--------------------------------------|
-    | `target`            | int   | 20      | pieces of each type to deliver       |
-    | `max_episode_steps` | int   | 1000    | truncation                           |
-    | `shared_reward`     | bool  | True    | team reward for both robots          |
-    | `*_reward`          | float | above   | the reward table                     |
-    | `unequal_fraction`  | float | 0.75    | "below 75 % of its target"           |
-    | `render_mode`       | str   | None    | `"ansi"` or `"rgb_array"`            |
+    | Parameter           | Type  | Default   | Description                          |
+    |---------------------|-------|-----------|--------------------------------------|
+    | `target`            | int   | 20        | pieces of each type to deliver       |
+    | `max_episode_steps` | int   | 1000      | truncation                           |
+    | `shared_reward`     | bool  | True      | team reward for both robots          |
+    | `*_reward`          | float | above     | the reward table                     |
+    | `unequal_fraction`  | float | 0.75      | "below 75 % of its target"           |
+    | `finite_order`      | bool  | False     | buffers hold exactly the order: no surplus is loaded |
+    | `split_loading`     | bool  | False     | SCARA loads only IN1, 6-axis only IN2 |
+    | `start`             | str   | "empty"   | `"empty"` or `"random"` delivered counts |
+    | `render_mode`       | str   | None      | `"ansi"` or `"rgb_array"`            |
 
     ```python
     >>> import gymnasium as gym
@@ -454,7 +484,11 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
     ((29,), 0)
     >>> obs, reward, terminated, truncated, info = env.step([1, 5])  # load both
     >>> env.unwrapped.occupancy, round(float(reward), 2)
-    ((1, 0, 2), -0.1)
+    ((1, 2, 0), -0.1)
+    >>> env = gym.make("gmrl_lite/RobotCell-v0", start="random")
+    >>> obs, info = env.reset(seed=0)
+    >>> env.unwrapped.occupancy, bool((info["delivered"] <= 20).all())
+    ((0, 0, 0), True)
 
     ```
 
@@ -462,10 +496,11 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
 
     `gym.make_vec("gmrl_lite/RobotCell-v0", num_envs=N,
     vectorization_mode="vector_entry_point")` gives `RobotCellVectorEnv`,
-    numpy-fast, with next-step autoreset.
+    numpy-fast, with next-step autoreset (a fresh random start on autoreset
+    with `start="random"`).
 
     ## Version History
-    * v0: Initial version.
+    * v0: Initial version (routes without dead ends since 2026-12-12).
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
