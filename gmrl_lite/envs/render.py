@@ -1,8 +1,10 @@
 """Pictures of the robot cell: text (`ansi`), an RGB drawing, and an animation.
 
-The drawing shows the two input buffers, the three stations, the output
-buffer, the two robots, the work pieces (WP1 blue, WP2 orange) and the
-delivered counters; a locked cell gets a red frame.
+The drawing shows the two input buffers (IN1 above S1, where WP1 enters;
+IN2 above S2, where WP2 enters), the three stations, the output buffer, the
+two robots, the work pieces (WP1 blue, WP2 orange) and the delivered
+counters; a locked cell gets a red frame.  The text adds the two routes,
+WP1 S1 S2 S3 OUT and WP2 S2 S3 S1 OUT.
 """
 
 from __future__ import annotations
@@ -25,8 +27,8 @@ def render_ansi(
     lock = "  LOCKED" if tuple(occupancy) in LOCKED_OCCUPANCIES else ""
     return (
         f"step {steps:4d}   WP1 {delivered[0]:3d}/{target}   WP2 {delivered[1]:3d}/{target}{lock}\n"
-        f"IN1(WP1) -> [S1 {s1}] <-> [S2 {s2}] <-> [S3 {s3}] <- IN2(WP2)\n"
-        f"SCARA        S1 --WP2--> OUT <--WP1-- S3        6-axis\n"
+        f"IN1(WP1) -> [S1 {s1}] -> [S2 {s2}] -> [S3 {s3}]   IN2(WP2) -> S2\n"
+        f"SCARA   WP1: S1 S2 S3 OUT   WP2: S2 S3 S1 OUT   6-axis\n"
     )
 
 
@@ -60,7 +62,7 @@ def render_rgb(
         "S2": (7.5, 4),
         "S3": (10, 4),
         "IN1": (5, 7),
-        "IN2": (10, 7),
+        "IN2": (7.5, 7),
         "OUT": (7.5, 0.8),
     }
     for name, (x, y) in boxes.items():

@@ -4,6 +4,7 @@ Agents `"scara"` and `"six_axis"` each choose one of 10 moves
 (`Discrete(10)`) and see the same 29-number observation.  The rules, rewards
 and arguments are `RobotCellEnv`'s; each agent's reward is its entry of
 `reward_per_robot` (the team reward unless `shared_reward=False`).
+`split_loading`, `finite_order` and `start` work as in `RobotCellEnv`.
 """
 
 from __future__ import annotations

@@ -5,7 +5,10 @@ vector env follows the single env's rules exactly and runs millions of
 cell-steps per second.  Autoreset is Gymnasium 1.x *next-step*: the step that
 returns `terminated` or `truncated` still carries the finished episode's
 counters in `infos`; on the following step that cell is reset, its action is
-ignored, and it returns reward 0 and the starting observation.
+ignored, and it returns reward 0 and the starting observation.  With
+`start="random"` every reset and autoreset draws fresh delivered counts
+(stations empty) from the vector env's own `np_random`, so a seeded reset
+repeats them.
 """
 
 from __future__ import annotations
