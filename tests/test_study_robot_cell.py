@@ -40,6 +40,13 @@ def test_study_runs_resumes_and_keeps_each_result_once(tmp_path):
     assert study.main(args) == 0
     summary = pd.read_csv(tmp_path / "summary.csv")
     assert len(summary) == 8 and summary.key.is_unique
+    table = pd.read_csv(tmp_path / "table.csv")
+    assert len(table) == 8 and table.seeds.eq(1).all()  # one row per setting
+    assert {"test_success_rate_iqm", "test_success_rate_lo", "converged_iqm"} <= set(
+        table.columns
+    )
+    claims = pd.read_csv(tmp_path / "claims.csv")
+    assert (claims.verdict == "too few seeds").all()  # one seed cannot judge a claim
     run_dirs = sorted((tmp_path / "runs").iterdir())
     assert len(run_dirs) == 8
     for d in run_dirs:

@@ -38,6 +38,13 @@ import pandas as pd
 
 from gmrl_lite.a2c import A2CConfig, provenance, train
 from gmrl_lite.config import write_json, write_table
+from gmrl_lite.stats import (
+    bootstrap_ci,
+    difference_ci,
+    iqm,
+    probability_of_improvement,
+    verdict,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_OUT = ROOT / "data" / "robot_cell"
@@ -148,6 +155,121 @@ def summary_row(
     }
 
 
+def setting(row: pd.Series) -> str:
+    """A readable name of a run's setting: method, λ for the large network."""
+    if row["network"] == "10x10":
+        return row["method"]
+    return f"{row['method']} {row['network']}" + (
+        f" λ={row['lam']}" if row["method"] != "wogm" else ""
+    )
+
+
+def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
+    """Per setting, over seeds: IQM and 95 % bootstrap CI of the headline
+    figures.  A run that never converged (100-episode success rate ≥ 0.9)
+    counts as converging at `episodes_limit` + 1 (a censored value, so the
+    IQM is a lower bound there)."""
+    summary = summary.copy()
+    summary["setting"] = summary.apply(setting, axis=1)
+    summary["converged"] = summary["train_converged_episode"].fillna(episodes_limit + 1)
+    figures = {
+        "converged": "episode the 100-episode training success rate first reached 0.9",
+        "train_first_success_episode": "first successful training episode",
+        "test_success_rate": "share of the 4000 test episodes that complete 20 + 20",
+        "test_reward_scara": "mean test reward per episode (each robot gets the team reward)",
+        "test_task_time_median": "median steps of the successful test episodes (optimum 83)",
+        "test_wp_per_episode": "work pieces delivered per test episode",
+    }
+    rows = []
+    for name, group in summary.groupby("setting", sort=False):
+        row: dict[str, object] = {"setting": name, "seeds": len(group)}
+        for col in figures:
+            x = group[col].dropna().to_numpy(float)
+            if len(x) == 0:
+                continue
+            lo, hi = bootstrap_ci(x)
+            row[f"{col}_iqm"], row[f"{col}_lo"], row[f"{col}_hi"] = iqm(x), lo, hi
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def claims(summary: pd.DataFrame) -> pd.DataFrame:
+    """The paper's robot-cell claims that a run's summary can judge, each as
+    (ours − other) with a 95 % bootstrap CI and P(improvement)."""
+    summary = summary.copy()
+    summary["setting"] = summary.apply(setting, axis=1)
+    summary["converged"] = summary["train_converged_episode"].fillna(5001)
+    by = {k: g for k, g in summary.groupby("setting")}
+    out = []
+
+    def compare(claim: str, a: str, b: str, col: str, higher: bool) -> None:
+        if a not in by or b not in by:
+            return
+        x, y = by[a][col].dropna().to_numpy(float), by[b][col].dropna().to_numpy(float)
+        if len(x) == 0 or len(y) == 0:
+            return
+        lo, hi = difference_ci(x, y)
+        p = (
+            probability_of_improvement(x, y)
+            if higher
+            else probability_of_improvement(-x, -y)
+        )
+        v = (
+            verdict(lo, hi, better_is_higher=higher)
+            if min(len(x), len(y)) >= 2
+            else "too few seeds"
+        )
+        out.append(
+            {
+                "claim": claim,
+                "a": a,
+                "b": b,
+                "figure": col,
+                "difference": float(x.mean() - y.mean()),
+                "ci_low": lo,
+                "ci_high": hi,
+                "p_improvement": p,
+                "verdict": v,
+            }
+        )
+
+    for m in METHODS[1:]:
+        compare(f"{m} converges faster than wogm", m, "wogm", "converged", higher=False)
+        compare(
+            f"{m} collects more test reward than wogm",
+            m,
+            "wogm",
+            "test_reward_scara",
+            higher=True,
+        )
+    for m in ("f-wgm", "u-wgm", "m-wgm"):  # (against wogm: above)
+        compare(
+            f"am-wgm collects more test reward than {m}",
+            "am-wgm",
+            m,
+            "test_reward_scara",
+            higher=True,
+        )
+    for m in ("wogm", "f-wgm", "u-wgm", "am-wgm"):
+        compare(
+            f"m-wgm has a shorter test task time than {m}",
+            "m-wgm",
+            m,
+            "test_task_time_median",
+            higher=False,
+        )
+    for lam in (0.5, 0.75):
+        big = f"m-wgm 20x20x20 λ={lam}"
+        compare(
+            f"with 3×20, {big} collects more test reward than wogm 3×20",
+            big,
+            "wogm 20x20x20",
+            "test_reward_scara",
+            higher=True,
+        )
+    return pd.DataFrame(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m gmrl_lite study robot-cell", description=__doc__.split("\n")[0]
@@ -174,6 +296,11 @@ def main(argv: list[str] | None = None) -> int:
         help="parallel processes (default: all cores)",
     )
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="only rebuild summary.csv, table.csv and claims.csv from the finished runs",
+    )
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.workers < 1:
         parser.error("--seeds and --workers must be >= 1")
@@ -185,6 +312,8 @@ def main(argv: list[str] | None = None) -> int:
         key = run_key(config)
         if not (args.out / "runs" / key / "summary.json").exists():
             todo.append((group, config, str(args.out / "runs" / key)))
+    if args.report_only:
+        todo = []
     print(
         f"{len(runs)} runs, {len(runs) - len(todo)} already done, {len(todo)} to run on {args.workers} workers"
     )
@@ -201,9 +330,16 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for group, config in runs:
         key = run_key(config)
-        summary = json.loads((args.out / "runs" / key / "summary.json").read_text())
-        rows.append(summary_row(key, group, config, summary))
-    write_table(args.out / "summary.csv", pd.DataFrame(rows))
+        path = args.out / "runs" / key / "summary.json"
+        if path.exists():  # (all of them, unless --report-only on a study under way)
+            rows.append(summary_row(key, group, config, json.loads(path.read_text())))
+    table = pd.DataFrame(rows)
+    write_table(args.out / "summary.csv", table)
+    write_table(args.out / "table.csv", report(table, BUDGETS[args.budget]["episodes"]))
+    write_table(args.out / "claims.csv", claims(table))
+    if args.report_only:
+        print(f"report of {len(rows)} finished runs: {args.out / 'table.csv'}")
+        return 0
     prov_path = args.out / "PROVENANCE.json"
     previous = json.loads(prov_path.read_text()) if prov_path.exists() else {}
     sessions = previous.get("sessions", [])
