@@ -71,6 +71,11 @@ def test_study_runs_resumes_and_keeps_each_result_once(tmp_path):
     assert len(pd.read_csv(tmp_path / "summary.csv")) == 8
     prov = json.loads((tmp_path / "PROVENANCE.json").read_text())
     assert [s["runs_made"] for s in prov["sessions"]] == [8, 1]
+    assert [s["runs_planned"] for s in prov["sessions"]] == [8, 1]
+    one = json.loads((run_dirs[1] / "summary.json").read_text())
+    assert one["provenance"]["command"].startswith(
+        "python -m gmrl_lite study robot-cell"
+    )
     assert prov["made_by"].startswith("python -m gmrl_lite study robot-cell")
     assert all(
         s["git_commit"] is None or len(s["git_commit"]) == 40 for s in prov["sessions"]

@@ -29,6 +29,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -119,7 +120,9 @@ def compact(result: Any, bin_episodes: int = 50) -> dict[str, pd.DataFrame]:
     return {"episodes": ep, "updates": updates, "layers": layers}
 
 
-def run_one(group: str, config: A2CConfig, folder: str) -> dict[str, Any]:
+def run_one(
+    group: str, config: A2CConfig, folder: str, command: list[str] | None = None
+) -> dict[str, Any]:
     """Train and test one run and store its compact tables (atomically, the
     summary last, so a folder with summary.json is complete)."""
     import torch
@@ -133,7 +136,12 @@ def run_one(group: str, config: A2CConfig, folder: str) -> dict[str, Any]:
     for name, table in compact(result).items():
         write_table(out / f"{name}.parquet", table)
     write_json(out / "config.json", dataclasses.asdict(config))
-    summary = {**result.summary, "group": group, "seconds": seconds}
+    summary = {
+        **result.summary,
+        "group": group,
+        "seconds": seconds,
+        "provenance": provenance(command),
+    }
     write_json(out / "summary.json", summary)
     return summary
 
@@ -318,15 +326,45 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(runs)} runs, {len(runs) - len(todo)} already done, {len(todo)} to run on {args.workers} workers"
     )
     started = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = [pool.submit(run_one, *job) for job in todo]
-        for future in tqdm(
-            as_completed(futures),
-            total=len(futures),
-            disable=args.no_progress,
-            unit="run",
-        ):
-            future.result()
+    command = [
+        "python",
+        "-m",
+        "gmrl_lite",
+        "study",
+        "robot-cell",
+        *(argv if argv is not None else sys.argv[3:]),
+    ]
+    made = 0
+    try:
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            futures = [pool.submit(run_one, *job, command) for job in todo]
+            for future in tqdm(
+                as_completed(futures),
+                total=len(futures),
+                disable=args.no_progress,
+                unit="run",
+            ):
+                future.result()
+                made += 1
+    except KeyboardInterrupt:  # stopped by hand: keep what is finished, say so
+        print(
+            f"interrupted after {made} of {len(todo)} runs; run the same command again to go on"
+        )
+    finally:
+        _write_tables_and_provenance(
+            args, runs, len(todo), made, time.perf_counter() - started, command
+        )
+    return 0
+
+
+def _write_tables_and_provenance(
+    args: argparse.Namespace,
+    runs: list,
+    planned: int,
+    made: int,
+    seconds: float,
+    command: list[str],
+) -> None:
     rows = []
     for group, config in runs:
         key = run_key(config)
@@ -339,16 +377,17 @@ def main(argv: list[str] | None = None) -> int:
     write_table(args.out / "claims.csv", claims(table))
     if args.report_only:
         print(f"report of {len(rows)} finished runs: {args.out / 'table.csv'}")
-        return 0
+        return
     prov_path = args.out / "PROVENANCE.json"
     previous = json.loads(prov_path.read_text()) if prov_path.exists() else {}
     sessions = previous.get("sessions", [])
     sessions.append(
         {
-            "runs_made": len(todo),
+            "runs_planned": planned,
+            "runs_made": made,
             "workers": args.workers,
-            "seconds": time.perf_counter() - started,
-            **provenance(),
+            "seconds": seconds,
+            **provenance(command),
         }
     )
     write_json(
@@ -363,5 +402,4 @@ def main(argv: list[str] | None = None) -> int:
             "sessions": sessions,
         },
     )
-    print(f"done: {args.out / 'summary.csv'}")
-    return 0
+    print(f"{len(rows)} of {len(runs)} runs finished: {args.out / 'summary.csv'}")
