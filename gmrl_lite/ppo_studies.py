@@ -315,7 +315,7 @@ def percent_change(rows: list[dict[str, Any]], metric: str = "max_avg_return"):
         base = [
             float(r[metric])
             for r in rows
-            if r["env_id"] == env_id and r["method"] == "wogm"
+            if r["env_id"] == env_id and r["method"] == "wogm" and r[metric] is not None
         ]
         if not base or np.mean(base) == 0:
             continue
@@ -324,7 +324,9 @@ def percent_change(rows: list[dict[str, Any]], metric: str = "max_avg_return"):
             x = [
                 float(r[metric])
                 for r in rows
-                if r["env_id"] == env_id and r["method"] == method
+                if r["env_id"] == env_id
+                and r["method"] == method
+                and r[metric] is not None
             ]
             if x:
                 out.setdefault(env_id, {})[method] = (
@@ -489,13 +491,17 @@ def verdicts(
     out = []
     for env_id in sorted({r["env_id"] for r in rows}):
         base = [
-            r[metric] for r in rows if r["env_id"] == env_id and r["method"] == "wogm"
+            r[metric]
+            for r in rows
+            if r["env_id"] == env_id and r["method"] == "wogm" and r[metric] is not None
         ]
         for method in ("m-wgm", "am-wgm"):
             x = [
                 r[metric]
                 for r in rows
-                if r["env_id"] == env_id and r["method"] == method
+                if r["env_id"] == env_id
+                and r["method"] == method
+                and r[metric] is not None
             ]
             if not base or not x:
                 continue
