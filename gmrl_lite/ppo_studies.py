@@ -33,44 +33,13 @@ from typing import Any
 
 import numpy as np
 
+from gmrl_lite.config import write_atomic as _write_atomic
+from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm  # noqa: F401  (also used by the notebooks)
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
 METRICS = ("max_avg_return", "final_eval_return")
 CURVE_POINTS = 60
-
-
-def iqm(x: Sequence[float]) -> float:
-    """Interquartile mean: the mean of the middle 50 % (scipy's trim_mean 0.25)."""
-    from scipy.stats import trim_mean
-
-    return float(trim_mean(np.asarray(x, float), 0.25))
-
-
-def bootstrap_ci(
-    x: Sequence[float], stat: str = "iqm", level: float = 0.95, seed: int = 0
-) -> tuple[float, float]:
-    """Percentile bootstrap CI (scipy.stats.bootstrap) of the IQM or the mean."""
-    from scipy.stats import bootstrap
-
-    x = np.asarray(x, float)
-    if len(x) < 2 or np.all(x == x[0]):
-        return float(x.mean()), float(x.mean())
-    fn = (lambda a, axis: _trim(a, axis)) if stat == "iqm" else np.mean
-    res = bootstrap(
-        (x,),
-        fn,
-        confidence_level=level,
-        n_resamples=2000,
-        method="percentile",
-        rng=np.random.default_rng(seed),
-    )
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
-
-
-def _trim(a: np.ndarray, axis: int) -> np.ndarray:
-    from scipy.stats import trim_mean
-
-    return trim_mean(a, 0.25, axis=axis)
 
 
 def run_name(env_id: str, method: str, seed: int) -> str:
@@ -88,12 +57,6 @@ def _round(v: Any) -> Any:
     if isinstance(v, float):
         return None if not np.isfinite(v) else float(f"{v:.6g}")
     return v
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def git_commit() -> str | None:
@@ -460,26 +423,6 @@ def paper_percent_change() -> dict[str, dict[str, float]]:
         }
         for env, v in PAPER_MUJOCO.items()
     }
-
-
-def difference_ci(
-    a: Sequence[float], b: Sequence[float], seed: int = 0
-) -> tuple[float, float]:
-    """95 % bootstrap CI of mean(a) - mean(b), independent samples."""
-    from scipy.stats import bootstrap
-
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if len(a) < 2 or len(b) < 2:
-        d = float(a.mean() - b.mean())
-        return d, d
-    res = bootstrap(
-        (a, b),
-        lambda x, y, axis: np.mean(x, axis=axis) - np.mean(y, axis=axis),
-        n_resamples=2000,
-        method="percentile",
-        rng=np.random.default_rng(seed),
-    )
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 def verdicts(
