@@ -28,6 +28,19 @@ Decisions the paper leaves open, made here:
   1500, all repeating every 1000 episodes (the paper's AM-WGM table).
 - An entropy bonus of 0.01 and a value-loss weight of 0.5 (A2C's usual
   values; the paper does not give them); no gradient clipping.
+
+Three defaults were chosen from evidence, because with the obvious ones the
+learners never finished the order (they converged to delivering one work
+piece type, 20 pieces and a reward of about 770, in every configuration
+tried): rewards are scaled by 0.01 for learning (returns of thousands made
+the critic's loss swamp the shared body); training episodes start at random
+progress of the order (`train_start="random"`, exploring starts, so the
+robots practise every stage of it; testing always starts empty, as in the
+paper); and 16 cells are stepped together (`num_envs=16`; one 5000-episode
+run then takes about a minute on one core; `num_envs=1` is the paper's
+single cell).  With them, M-WGM's learners reach 96 % training success by
+episode 3000 and 99 % test success (`python -m gmrl_lite bench a2c` and the
+study in data/robot_cell/ give the figures).
 """
 
 from __future__ import annotations
