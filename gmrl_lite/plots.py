@@ -211,3 +211,50 @@ def plot_mask_with_curves(
     if title:
         fig.suptitle(title)
     return fig
+
+
+def plot_robot_cell_training(
+    episodes: object,
+    optimum: int,
+    *,
+    reference: dict[str, float] | None = None,
+    window: int = 100,
+    title: str | None = None,
+) -> Figure:
+    """Three panels over training episodes of one robot-cell run: the share
+    of successful episodes, the task time of the successful ones against the
+    optimum (and `reference` task times such as the rule-based controller's),
+    and the reward per episode; rolling means over `window` episodes."""
+    ep = pd.DataFrame(episodes)
+    ep = ep[ep.phase == "train"] if "phase" in ep else ep
+    roll = max(1, min(window, len(ep)))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.4))
+    x = ep.episode.to_numpy()
+    axes[0].plot(
+        x, ep.success.astype(float).rolling(roll, min_periods=1).mean(), label="success"
+    )
+    axes[0].plot(
+        x, ep.locked.astype(float).rolling(roll, min_periods=1).mean(), label="locked"
+    )
+    axes[0].set(
+        title="share of episodes", xlabel="training episode", ylim=(-0.02, 1.02)
+    )
+    axes[0].legend()
+    ok = ep[ep.success]
+    if len(ok):
+        axes[1].plot(
+            ok.episode,
+            ok.steps.rolling(max(1, min(roll, len(ok))), min_periods=1).median(),
+            label="A2C (successful episodes)",
+        )
+    axes[1].axhline(optimum, color="k", ls="--", label=f"optimum {optimum}")
+    for name, value in (reference or {}).items():
+        axes[1].axhline(value, color="grey", ls=":", label=f"{name} {value:g}")
+    axes[1].set(title="task time (steps)", xlabel="training episode")
+    axes[1].legend(fontsize=8)
+    axes[2].plot(x, ep.reward_scara.rolling(roll, min_periods=1).mean())
+    axes[2].set(title="reward per episode", xlabel="training episode")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
