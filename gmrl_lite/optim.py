@@ -355,6 +355,24 @@ class _GMBase(Optimizer):
         momentum.lerp_(mask, 1.0 - group["zeta"])  # ζ·M_ζ + (1−ζ)·M, exact at 0 and 1
         return momentum
 
+    @torch.no_grad()
+    def step(self, closure=None):  # noqa: ANN001 - torch's signature
+        """One step over every parameter that has a gradient (GMAdam: the
+        masked Adam step; GradientMonitor: mask the gradients)."""
+        loss = None
+        if closure is not None:
+            with torch.enable_grad():
+                loss = closure()
+        for index, group in enumerate(self.param_groups):
+            due = self._begin_group(group)
+            for b in self._group_buckets(index, group):
+                self._step_bucket(group, b)
+            self._end_group(group, due)
+        return loss
+
+    def _step_bucket(self, group: dict, b: _Bucket) -> None:
+        raise NotImplementedError
+
     def _begin_group(self, group: dict) -> bool:
         """Before a group's step: U-WGM halves λ at each recomputation after the first."""
         st = group["gm_state"]
@@ -554,20 +572,6 @@ class GMAdam(_GMBase):
             keys["max_exp_avg_sq"] = 0.0
         return {**keys, **super()._keys(group)}
 
-    @torch.no_grad()
-    def step(self, closure=None):  # noqa: ANN001 - torch's signature
-        """One masked Adam step over every parameter that has a gradient."""
-        loss = None
-        if closure is not None:
-            with torch.enable_grad():
-                loss = closure()
-        for index, group in enumerate(self.param_groups):
-            due = self._begin_group(group)
-            for b in self._group_buckets(index, group):
-                self._step_bucket(group, b)
-            self._end_group(group, due)
-        return loss
-
     def _step_bucket(self, group: dict, b: _Bucket) -> None:
         beta1, beta2 = group["betas"]
         lr = float(group["lr"])
@@ -675,25 +679,15 @@ class GradientMonitor(_GMBase):
         )
         super().__init__(params, defaults)
 
-    @torch.no_grad()
-    def step(self, closure=None):  # noqa: ANN001 - torch's signature
-        """Mask the gradients of every parameter that has one."""
-        loss = None
-        if closure is not None:
-            with torch.enable_grad():
-                loss = closure()
-        for index, group in enumerate(self.param_groups):
-            due = self._begin_group(group)
-            for b in self._group_buckets(index, group):
-                grads = [p.grad for p in b.params]
-                g = b.gather(grads, b.g_views, b.g)
-                effective = self._mask(group, b, g, b.gather(b.params, b.w_views, b.w))
-                magnitude = torch.abs(g, out=b.work)
-                if effective is None:
-                    b.signal_abs = b.segments.sums(magnitude)
-                    continue
-                b.signal_abs = b.segments.dots(magnitude, effective)
-                key = "momentum" if effective is b.flat.get("momentum") else "mask"
-                torch._foreach_mul_(grads, b.effective_views[key])
-            self._end_group(group, due)
-        return loss
+    def _step_bucket(self, group: dict, b: _Bucket) -> None:
+        """Mask the gradients of the bucket's parameters in place."""
+        grads = [p.grad for p in b.params]
+        g = b.gather(grads, b.g_views, b.g)
+        effective = self._mask(group, b, g, b.gather(b.params, b.w_views, b.w))
+        magnitude = torch.abs(g, out=b.work)
+        if effective is None:
+            b.signal_abs = b.segments.sums(magnitude)
+            return
+        b.signal_abs = b.segments.dots(magnitude, effective)
+        key = "momentum" if effective is b.flat.get("momentum") else "mask"
+        torch._foreach_mul_(grads, b.effective_views[key])

@@ -1297,21 +1297,9 @@ def _parse_value(field_type: Any, text: str) -> Any:
 
 def field_docs() -> dict[str, str]:
     """The docstring under each Config field, from the source."""
-    import ast
-    import inspect
+    from gmrl_lite.config import field_docs as docs_of
 
-    tree = ast.parse(inspect.getsource(Config))
-    body = tree.body[0].body  # type: ignore[attr-defined]
-    docs = {}
-    for a, b in zip(body, body[1:], strict=False):
-        if (
-            isinstance(a, ast.AnnAssign)
-            and isinstance(a.target, ast.Name)
-            and isinstance(b, ast.Expr)
-            and isinstance(b.value, ast.Constant)
-        ):
-            docs[a.target.id] = " ".join(str(b.value.value).split())
-    return docs
+    return docs_of(Config)
 
 
 def build_parser() -> argparse.ArgumentParser:
