@@ -1,11 +1,11 @@
 """`python -m gmrl_lite bench a2c`: what gradient monitoring costs the A2C trainer.
 
-(1) Every method trains for the same number of updates from the same start,
-interleaved and repeated in one process (one torch thread); the figure is
-the median wall time per update (n steps of every cell plus the two
-robots' A2C steps), and its ratio to WOGM's.  (2) One full training run
+(1) Per method, from the same networks: the time of a rollout (n steps of
+every cell) and of an update (both robots' A2C steps) replayed on one
+recorded rollout, interleaved and repeated in one process (one torch
+thread); the ratios to WOGM isolate what gradient monitoring costs.  (2) One full training run
 (default 5000 episodes, WOGM) is timed end to end.  The last line is
-`a2c_gm_overhead_max=<worst GM/WOGM ratio>`.
+`a2c_gm_overhead_max=<worst GM/WOGM ratio of rollout + update>`.
 """
 
 from __future__ import annotations
@@ -20,22 +20,26 @@ from gmrl_lite.a2c import A2CConfig, Trainer, train
 from gmrl_lite.optim import METHODS
 
 
-def time_updates(method: str, updates: int, repeats: int, num_envs: int) -> list[float]:
-    """Seconds per rollout-and-update, one figure per repeat."""
-    trainers = Trainer(
+def time_updates(method: str, updates: int, num_envs: int) -> tuple[float, float]:
+    """(seconds per rollout, seconds per update) of one method: every method
+    starts from the same networks and replays the same recorded rollout, so
+    the update's cost differs only by the gradient monitoring."""
+    trainer = Trainer(
         A2CConfig(
             method=method, num_envs=num_envs, episodes=10**9, eta_start=0, eta_repeat=1
         )
     )
-    for _ in range(20):  # warm up: buckets, caches
-        trainers.update(trainers.rollout())
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(updates):
-            trainers.update(trainers.rollout())
-        out.append((time.perf_counter() - t0) / updates)
-    return out
+    batch = trainer.rollout()
+    for _ in range(10):  # warm up: buckets, caches
+        trainer.update(batch)
+    t0 = time.perf_counter()
+    for _ in range(updates):
+        trainer.rollout()
+    t1 = time.perf_counter()
+    for _ in range(updates):
+        trainer.update(batch)
+    t2 = time.perf_counter()
+    return (t1 - t0) / updates, (t2 - t1) / updates
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,20 +68,31 @@ def main(argv: list[str] | None = None) -> int:
     if args.updates < 1 or args.repeats < 1 or args.episodes < 0:
         parser.error("--updates and --repeats must be >= 1, --episodes >= 0")
     torch.set_num_threads(1)
-    times: dict[str, list[float]] = {m: [] for m in METHODS}
-    for _ in range(args.repeats):
+    rollout: list[float] = []
+    update: dict[str, list[float]] = {m: [] for m in METHODS}
+    for _ in range(args.repeats):  # interleaved, so drifts of the machine hit all alike
         for m in METHODS:
-            times[m] += time_updates(m, args.updates, 1, args.num_envs)
-    base = statistics.median(times["wogm"])
+            r, u = time_updates(m, args.updates, args.num_envs)
+            rollout.append(r)
+            update[m].append(u)
+    roll = statistics.median(rollout)
+    base = statistics.median(update["wogm"])
     print(
         f"A2C on the robot cell, {args.num_envs} cells, 1 torch thread; median of {args.repeats} interleaved repeats"
     )
-    print(f"{'method':<7} {'ms/update':>10} {'vs WOGM':>8}")
+    print(
+        f"rollout ({A2CConfig.n_steps} steps of every cell, both robots acting): {roll * 1e3:.3f} ms"
+    )
+    print(
+        f"{'method':<7} {'update ms':>10} {'update vs WOGM':>15} {'rollout+update vs WOGM':>23}"
+    )
     worst = 0.0
     for m in METHODS:
-        t = statistics.median(times[m])
-        worst = max(worst, t / base) if m != "wogm" else worst
-        print(f"{m:<7} {t * 1e3:>10.3f} {t / base:>8.3f}")
+        t = statistics.median(update[m])
+        total = (roll + t) / (roll + base)
+        if m != "wogm":
+            worst = max(worst, total)
+        print(f"{m:<7} {t * 1e3:>10.3f} {t / base:>15.3f} {total:>23.3f}")
     if args.episodes:
         t0 = time.perf_counter()
         result = train(
