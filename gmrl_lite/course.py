@@ -121,7 +121,7 @@ def data_provenance(data_dir: str | Path = ROOT / "data") -> list[dict[str, Any]
             raise ValueError(
                 f"{path}: a provenance file is a JSON object with a 'command'"
             )
-        found.append({"study": path.parent.name, **entry})
+        found.append({**entry, "study": path.parent.name})  # the folder names it
     return found
 
 

@@ -77,6 +77,10 @@ def test_study_runs_resumes_and_keeps_each_result_once(tmp_path):
         "python -m gmrl_lite study robot-cell"
     )
     assert prov["made_by"].startswith("python -m gmrl_lite study robot-cell")
+    assert (
+        prov["command"] == prov["made_by"]
+        and prov["date"] == prov["sessions"][-1]["date"]
+    )
     assert all(
         s["git_commit"] is None or len(s["git_commit"]) == 40 for s in prov["sessions"]
     )

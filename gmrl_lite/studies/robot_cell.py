@@ -390,6 +390,9 @@ def _write_tables_and_provenance(
             **provenance(command),
         }
     )
+    made_by = "python -m gmrl_lite study robot-cell" + (
+        "" if args.budget == "paper" else f" --budget {args.budget}"
+    )
     write_json(
         prov_path,
         {
@@ -397,8 +400,13 @@ def _write_tables_and_provenance(
             "runs": len(runs),
             "budget": args.budget,
             "seeds": args.seeds,
-            "made_by": "python -m gmrl_lite study robot-cell"
-            + ("" if args.budget == "paper" else f" --budget {args.budget}"),
+            # the command that remakes it (the course's provenance convention),
+            # with the version, commit and date of the latest session
+            "command": made_by,
+            "made_by": made_by,
+            "version": sessions[-1]["gmrl_lite"],
+            "commit": sessions[-1]["git_commit"],
+            "date": sessions[-1]["date"],
             "sessions": sessions,
         },
     )
