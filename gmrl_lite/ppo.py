@@ -54,6 +54,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from gmrl_lite.config import write_atomic
 from gmrl_lite.optim import METHODS, GMAdam
 
 MUJOCO_ENVS = (
@@ -1223,9 +1224,7 @@ def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
 
 
 def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    write_atomic(path, text)
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:

@@ -23,7 +23,6 @@ import argparse
 import csv
 import datetime as dt
 import json
-import os
 import subprocess
 import sys
 import time
@@ -34,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from gmrl_lite.config import write_atomic as _write_atomic
+from gmrl_lite.ppo import _write_csv
 from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm  # noqa: F401  (also used by the notebooks)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -257,18 +257,6 @@ def table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             )
         out.append(entry)
     return out
-
-
-def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    keys: list[str] = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
 
 
 def percent_change(rows: list[dict[str, Any]], metric: str = "max_avg_return"):

@@ -217,7 +217,6 @@ def cell_tables(
     goal_now = (d1 == target) & (d2 == target)
 
     o = out  # (S, 100, 2): piece each robot delivered
-    o = out[occ]  # (S, 100, 2): piece each robot delivered
     open1, open2 = (d1 < target)[:, None, None], (d2 < target)[:, None, None]
     by_robot = ((o == WP1) & open1) | ((o == WP2) & open2)  # counted pieces
     got1 = (o == WP1).any(-1) & open1[..., 0]
