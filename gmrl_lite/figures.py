@@ -1,0 +1,367 @@
+"""The robot-cell figures of the paper, drawn from the committed study in
+`data/robot_cell/` (`python -m gmrl_lite study robot-cell`).
+
+Every curve and bar is the interquartile mean (IQM) over seeds with a 95 %
+percentile-bootstrap confidence band (`gmrl_lite.stats`): each seed is first
+reduced to one value per point, so a seed with many rows does not weigh more.
+
+Training episodes start at a random progress of the order, test episodes
+empty: so task time and work pieces come from the test episodes (the paper
+reports "the deployment of the agents"), rewards (a team reward) over
+training and, beside them, over the test.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from gmrl_lite.envs.optimal import optimal_task_time
+from gmrl_lite.plots import METHOD_COLORS
+from gmrl_lite.stats import bootstrap_ci, iqm
+from gmrl_lite.studies.robot_cell import DEFAULT_OUT, METHODS, setting
+
+TAGS = ["key", "group", "setting", "method", "network", "lam", "seed"]
+"""The run columns added to every per-run table."""
+_LARGE = ("wogm 20x20x20", "m-wgm 20x20x20 λ=0.5", "m-wgm 20x20x20 λ=0.75")
+NETWORK_SETTINGS = ("wogm", "m-wgm", *_LARGE)
+"""The robustness comparison: the 3×20 runs beside the 2×10 WOGM and M-WGM."""
+BIN = 100  # training episodes per point of a curve
+CONVERGED = 0.9  # converged: the 100-episode training success rate reaches it
+QUANTILES = np.linspace(0, 1, 41)  # of each seed's distribution over test episodes
+LABELS = {
+    "reward_scara": "team reward per episode",
+    "work_pieces": "work pieces delivered per episode (of 40)",
+    "steps": "task time (steps)",
+}
+
+
+@dataclass
+class Study:
+    """A study folder: the run summary (with a `setting` column) and every
+    run's tables, read and concatenated on first use, then cached."""
+
+    root: Path
+    summary: pd.DataFrame
+
+    def _table(self, name: str) -> pd.DataFrame:
+        parts = []
+        for key in self.summary.key:
+            path = self.root / "runs" / key / f"{name}.parquet"
+            parts.append(pd.read_parquet(path).assign(key=key))
+        table = pd.concat(parts, ignore_index=True)
+        return table.merge(self.summary[TAGS], on="key", how="left")
+
+    @cached_property
+    def episodes(self) -> pd.DataFrame:
+        """Every train and test episode, plus `work_pieces` = wp1 + wp2."""
+        ep = self._table("episodes")
+        return ep.assign(work_pieces=ep.wp1 + ep.wp2)
+
+    @cached_property
+    def updates(self) -> pd.DataFrame:
+        """Per training episode and robot: mean and max Σ|M∘u| of its updates."""
+        return self._table("updates")
+
+    @cached_property
+    def layers(self) -> pd.DataFrame:
+        """Per 50-episode bin, robot and layer: active weights and neurons;
+        `episode` is the bin's end (episodes done), capped at the last one."""
+        la = self._table("layers")
+        end = self.summary.train_episodes.max()
+        return la.assign(episode=np.minimum(la.episode_bin + 50, end))
+
+    @cached_property
+    def optimum(self) -> int:
+        """The optimal task time as the runs stored it (else computed: ~2 s)."""
+        path = self.root / "runs" / self.summary.key.iloc[0] / "summary.json"
+        stored = json.loads(path.read_text()).get("optimal_task_time")
+        return int(stored) if stored is not None else optimal_task_time()
+
+
+def load_study(root: str | Path = DEFAULT_OUT) -> Study:
+    """The study in `root`; FileNotFoundError naming it if there is none."""
+    root = Path(root)
+    path = root / "summary.csv"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no robot-cell study at {root}: {path} is missing "
+            f"(make it with `python -m gmrl_lite study robot-cell --out {root}`)"
+        )
+    summary = pd.read_csv(path)
+    summary["setting"] = summary.apply(setting, axis=1)
+    return Study(root, summary)
+
+
+def _bin(x: pd.Series, bin: float) -> pd.Series:
+    """The right edge of each value's bin: (0, bin] -> bin, (bin, 2·bin] -> 2·bin."""
+    return -(-x // bin) * bin
+
+
+def iqm_band(
+    df: pd.DataFrame,
+    x: str,
+    y: str,
+    by: str = "setting",
+    unit: str = "seed",
+    bin: float | None = None,
+) -> pd.DataFrame:
+    """Per (by, x): the mean of `y` within each unit, then the IQM over the
+    units and its 95 % bootstrap CI; `n` counts the units.  With `bin`, x is
+    first replaced by the right edge of its bin.  NaN y are left out."""
+    d = df[[by, x, unit, y]].dropna(subset=[y])
+    if bin is not None:
+        d = d.assign(**{x: _bin(d[x], bin)})
+    per_unit = d.groupby([by, x, unit], sort=True, observed=True)[y].mean()
+    rows = []
+    for (b, at), values in per_unit.groupby(level=[0, 1], sort=True, observed=True):
+        v = values.to_numpy(float)
+        low, high = bootstrap_ci(v)
+        rows.append((b, at, iqm(v), low, high, len(v)))
+    return pd.DataFrame(rows, columns=[by, x, "iqm", "low", "high", "n"])
+
+
+def _style(name: str) -> dict[str, str]:
+    """The method's colour (plots.METHOD_COLORS); dashed on the 3×20 network."""
+    method, _, rest = name.partition(" ")
+    color = "tab:purple" if "λ=0.75" in rest else METHOD_COLORS.get(method, "black")
+    return {"color": color, "ls": "--" if rest else "-"}
+
+
+def plot_band(
+    ax: Axes,
+    band: pd.DataFrame,
+    by: str = "setting",
+    x: str = "episode",
+    label_order: Sequence[str] | None = None,
+) -> Axes:
+    """Per value of `by`, a line (the IQM) and a shaded band (the CI)."""
+    for name in label_order or list(dict.fromkeys(band[by])):
+        part = band[band[by] == name].sort_values(x)
+        if len(part):
+            style = _style(str(name))
+            ax.plot(part[x], part.iqm, label=str(name), **style)
+            ax.fill_between(part[x], part.low, part.high, alpha=0.2, lw=0, **style)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def _bars(
+    ax: Axes, study: Study, df: pd.DataFrame, y: str, order: Sequence[str]
+) -> pd.DataFrame:
+    """Per setting: an IQM bar with its CI, each seed's mean a dot; the tick
+    says n/N when only n of the setting's N runs have a value."""
+    seeds = df.groupby(["setting", "seed"])[y].mean().dropna().reset_index()
+    band = iqm_band(seeds.assign(all=0), "all", y).set_index("setting").reindex(order)
+    runs = study.summary.setting.value_counts()
+    ticks = []
+    for i, (name, b) in enumerate(band.iterrows()):
+        style = _style(name)
+        err = [[b.iqm - b.low], [b.high - b.iqm]]
+        kw = {"color": style["color"], "hatch": "//" if style["ls"] == "--" else None}
+        ax.bar(i, b.iqm, yerr=err, alpha=0.45, capsize=4, **kw)
+        v = seeds.loc[seeds.setting == name, y]
+        ax.scatter(i + np.linspace(-0.2, 0.2, len(v)), v, s=12, c="k", zorder=3)
+        n, total = len(v), runs.get(name, 0)
+        short = name.replace(" 20x20x20", "\n3×20").replace(" λ", "\nλ")
+        ticks.append(short + ("" if n == total else f"\nn={n}/{total}"))
+    ax.set_xticks(range(len(order)), ticks, fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    return band.reset_index()
+
+
+def _finish(
+    fig: Figure, title: str, bands: list[pd.DataFrame], note: str = ""
+) -> Figure:
+    """Title, and the caption 'IQM over N seeds, 95 % bootstrap CI'."""
+    n = pd.concat([b.n for b in bands]).dropna().astype(int)
+    seeds = f"{n.max()}" if n.min() == n.max() else f"{n.min()}–{n.max()}"
+    caption = f"IQM over {seeds} seeds, 95 % bootstrap CI" + (note and f"; {note}")
+    fig.suptitle(f"{title}\n{caption}", fontsize=11)
+    return fig
+
+
+def _panels(ratios: Sequence[float] = (1, 1)) -> tuple[Figure, list[Axes]]:
+    fig, axes = plt.subplots(
+        1, len(ratios), figsize=(13, 4.4), width_ratios=ratios, layout="constrained"
+    )
+    return fig, list(axes)
+
+
+def _curve_and_bars(
+    study: Study, settings: Sequence[str], y: str, title: str, note: str = ""
+) -> Figure:
+    """Left: rewards over training, or else the per-seed distribution over
+    the test episodes (quantiles); right: the mean per seed over the test."""
+    ep = study.episodes[study.episodes.setting.isin(settings)]
+    ep = ep[ep.success] if y == "steps" else ep  # task time: successful only
+    test = ep[ep.phase == "test"]
+    fig, (ax, bx) = _panels((2, 1))
+    if y == "reward_scara":
+        x, curve = "episode", iqm_band(ep[ep.phase == "train"], "episode", y, bin=BIN)
+        ax.set(title="over training", xlabel="training episode")
+        note = "training episodes start at random progress, test episodes empty"
+    else:
+        q = test.groupby(["setting", "seed"])[y].quantile(QUANTILES)
+        x, q = "q", q.rename_axis(["setting", "seed", "q"]).reset_index()
+        curve = iqm_band(q, x, y)
+        ax.set(title="distribution over the test episodes (quantiles per seed)")
+        ax.set_xlabel("share of a seed's test episodes with a smaller value")
+    plot_band(ax, curve, x=x, label_order=settings)
+    bars = _bars(bx, study, test, y, settings)
+    tests = study.summary.test_episodes.max()
+    bx.set(title=f"mean per seed over the {tests} test episodes", ylabel=LABELS[y])
+    ax.set_ylabel(LABELS[y])
+    line = {"work_pieces": (40, "target 20 + 20"), "steps": (study.optimum, "optimum")}
+    for a in (ax, bx) if y in line else ():
+        a.axhline(line[y][0], c="k", ls=":", label=f"{line[y][1]} ({line[y][0]})")
+    ax.legend(fontsize=8)
+    return _finish(fig, title, [curve, bars], note)
+
+
+def fig_gradients(study: Study, methods: Sequence[str] = METHODS) -> Figure:
+    """Paper Fig. "Gradients propagating through the network": Σ|M∘u| of
+    the applied update per backward pass, both robots' networks; the mean,
+    and the max per bin (F-/U-WGM spike at their mask recomputations)."""
+    up = study.updates[study.updates.setting.isin(methods)]
+    mean = iqm_band(up, "episode", "update_abs_sum", bin=BIN)
+    peak = up.assign(episode=_bin(up.episode, BIN))
+    peak = peak.groupby(["setting", "seed", "episode"]).update_abs_max.max()
+    peak = iqm_band(peak.reset_index(), "episode", "update_abs_max")
+    fig, axes = _panels()
+    for ax, band, what in zip(axes, (mean, peak), ("mean", "max"), strict=True):
+        plot_band(ax, band, label_order=methods)
+        ax.set(title=f"{what} per {BIN} episodes", xlabel="training episode")
+        ax.set_ylabel("Σ|M∘u| per backward pass")
+    axes[1].set_yscale("log")
+    axes[0].legend(fontsize=8)
+    note = "F-/U-WGM recompute masks at first success + k·1000 episodes"
+    title = "Gradients propagating through the network (2×10)"
+    return _finish(fig, title, [mean, peak], note)
+
+
+def fig_active_neurons(study: Study, methods: Sequence[str] = METHODS) -> Figure:
+    """Paper Fig. "Active neurons in back-prop": share of the neurons (rows
+    of a weight matrix) with any active weight, over training and per layer."""
+    la = study.layers[study.layers.setting.isin(methods)]
+    la = la[la.layer.str.endswith(".weight")]
+    names = la.layer.str.removesuffix(".weight")
+    order = sorted(set(names), key=lambda n: (n.split(".")[0] != "body", n))
+    la = la.assign(pct=100 * la.active_neuron_share, position=names.map(order.index))
+    curve = iqm_band(la, "episode", "pct", bin=BIN)
+    per_layer = iqm_band(la, "position", "pct")
+    fig, (ax, bx) = _panels()
+    plot_band(ax, curve, label_order=methods)
+    plot_band(bx, per_layer, x="position", label_order=methods)
+    ax.set(title="mean over weight layers", xlabel="training episode")
+    bx.set(title="per layer, mean over training", xlabel="layer")
+    bx.set_xticks(range(len(order)), order, rotation=30, fontsize=8)
+    for a in (ax, bx):
+        a.set_ylabel("active neurons (%)")
+    ax.legend(fontsize=8)
+    title = "Active neurons in back-propagation (2×10)"
+    return _finish(fig, title, [curve, per_layer])
+
+
+def fig_rewards_by_network(study: Study) -> Figure:
+    """Paper Fig. "Rewards collected by the agents of different network sizes"."""
+    title = "Rewards by network size (2×10 vs 3×20)"
+    return _curve_and_bars(study, NETWORK_SETTINGS, "reward_scara", title)
+
+
+def fig_outputs_by_network(study: Study) -> Figure:
+    """Paper Fig. "Output by different NN sizes": work pieces per test episode."""
+    title = "Work pieces per test episode by network size (2×10 vs 3×20)"
+    return _curve_and_bars(study, NETWORK_SETTINGS, "work_pieces", title)
+
+
+def fig_active_gradients_by_network(study: Study) -> Figure:
+    """Paper Fig. "Comparison of active gradient percentage by network size":
+    the share of weights with M = 1, and the mean of M_ζ (the share of the
+    update M-WGM lets through), over weight layers; WOGM has 100 % always."""
+    settings = [s for s in NETWORK_SETTINGS if not s.startswith("wogm")]
+    la = study.layers[study.layers.setting.isin(settings)]
+    la = la[la.layer.str.endswith(".weight")]
+    fig, axes = _panels()
+    bands = []
+    cols = {"active_mask": "M = 1", "mean_momentum": "M_ζ"}
+    for ax, (col, what) in zip(axes, cols.items(), strict=True):
+        band = iqm_band(la.assign(pct=100 * la[col]), "episode", "pct", bin=BIN)
+        plot_band(ax, band, label_order=settings)
+        ax.set(title=f"mean of {what}", xlabel="training episode")
+        ax.set_ylabel("active weights (%, mean over weight layers)")
+        bands.append(band)
+    axes[0].legend(fontsize=8)
+    title = "Active gradient percentage by network size"
+    return _finish(fig, title, bands, "WOGM: 100 %")
+
+
+def fig_rewards_per_method(study: Study) -> Figure:
+    """Paper Fig. "Rewards collected by each algorithm" (2×10)."""
+    title = "Rewards per method (2×10)"
+    return _curve_and_bars(study, METHODS, "reward_scara", title)
+
+
+def fig_convergence(study: Study) -> Figure:
+    """Paper Fig. "Convergence speed of algorithms": the 100-episode rolling
+    training success rate, and the episode each seed converged at; a seed
+    that never converged is a red x, counted as episodes + 1 (as table.csv)."""
+    tr = study.episodes[study.episodes.setting.isin(METHODS)]
+    tr = tr[tr.phase == "train"].sort_values(["key", "episode"])
+    win = tr.success.astype(float).groupby(tr.key).rolling(100, min_periods=100).mean()
+    tr = tr.assign(rate=win.reset_index(level=0, drop=True))
+    curve = iqm_band(tr[tr.episode % (BIN // 2) == 0], "episode", "rate")
+    s = study.summary[study.summary.setting.isin(METHODS)]
+    limit = int(s.train_episodes.max())
+    s = s.assign(converged=s.train_converged_episode.fillna(limit + 1))
+    fig, (ax, bx) = _panels((3, 2))
+    plot_band(ax, curve, label_order=METHODS)
+    ax.axhline(CONVERGED, c="k", ls=":", label=f"converged ({CONVERGED:g})")
+    bars = _bars(bx, study, s, "converged", METHODS)
+    never = s[s.train_converged_episode.isna()]
+    at = [METHODS.index(m) for m in never.setting]
+    label = f"never converged: {len(never)} runs (counted as {limit + 1})"
+    bx.scatter(at, never.converged, marker="x", s=50, c="red", zorder=4, label=label)
+    ax.set(title="over the last 100 training episodes", xlabel="training episode")
+    ax.set_ylabel("success rate")
+    bx.set(title="episode of convergence per seed", ylabel="training episode")
+    ax.legend(fontsize=8)
+    bx.legend(fontsize=8, loc="lower right")
+    return _finish(fig, "Convergence speed (2×10)", [curve, bars])
+
+
+def fig_task_time(study: Study) -> Figure:
+    """Paper Fig. "Steps taken to complete the given target": task time of
+    the successful test episodes, against the optimum."""
+    title = "Task time of the successful test episodes (2×10)"
+    note = "seeds with no successful test episode have no task time (n/N)"
+    return _curve_and_bars(study, METHODS, "steps", title, note)
+
+
+def fig_work_pieces(study: Study) -> Figure:
+    """Paper Fig. "Work-pieces completed in each episode" (test, 2×10)."""
+    title = "Work pieces completed per test episode (2×10)"
+    return _curve_and_bars(study, METHODS, "work_pieces", title)
+
+
+PAPER_FIGURES: dict[str, Callable[[Study], Figure]] = {
+    "gradients": fig_gradients,
+    "active_neurons": fig_active_neurons,
+    "rewards_by_network": fig_rewards_by_network,
+    "outputs_by_network": fig_outputs_by_network,
+    "active_gradients_by_network": fig_active_gradients_by_network,
+    "rewards_per_method": fig_rewards_per_method,
+    "convergence": fig_convergence,
+    "task_time": fig_task_time,
+    "work_pieces": fig_work_pieces,
+}
+"""The paper's nine robot-cell figures, in its order."""
