@@ -285,10 +285,16 @@ def _a2c_fields(spec: Spec) -> set[str]:
 
 
 def _a2c_resolve(spec: Spec, point: dict[str, Any]) -> dict[str, Any]:
+    import torch
+
     from gmrl_lite.a2c import A2CConfig
+    from gmrl_lite.optim import GMAdam
 
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in point.items()}
-    return json.loads(json.dumps(dataclasses.asdict(A2CConfig(**values))))
+    config = A2CConfig(**values)
+    # the GM settings are checked by the optimizer: build one on a dummy tensor
+    GMAdam([torch.zeros(1, requires_grad=True)], **config.optimizer_kwargs())
+    return json.loads(json.dumps(dataclasses.asdict(config)))
 
 
 def _ppo_fields(spec: Spec) -> set[str]:
@@ -554,6 +560,7 @@ def run_sweep(
     )
     started = time.perf_counter()
     provenance = _provenance(command)
+    _write_provenance(spec, runs, 0, executor, workers, 0.0, provenance, session=False)
     bar = tqdm(total=len(todo), disable=not progress, unit="run", desc=spec.name)
     made, restarts = 0, 0
     try:
@@ -644,19 +651,23 @@ def _write_provenance(
     workers: int,
     seconds: float,
     provenance: dict[str, Any],
+    session: bool = True,
 ) -> None:
+    """Write OUT/PROVENANCE.json; `session`: append this session's figures
+    (False at the start of a sweep: the folder says what makes it at once)."""
     path = spec.out / "PROVENANCE.json"
     previous = json.loads(path.read_text()) if path.exists() else {}
-    sessions = [
-        *previous.get("sessions", []),
-        {
-            "runs_made": made,
-            "executor": executor,
-            "workers": workers if executor == "local" else None,
-            "seconds": round(seconds, 1),
-            **provenance,
-        },
-    ]
+    sessions = [*previous.get("sessions", [])]
+    if session:
+        sessions.append(
+            {
+                "runs_made": made,
+                "executor": executor,
+                "workers": workers if executor == "local" else None,
+                "seconds": round(seconds, 1),
+                **provenance,
+            }
+        )
     write_json(
         path,
         {

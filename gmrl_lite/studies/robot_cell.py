@@ -163,6 +163,35 @@ def summary_row(
     }
 
 
+def spike_ratio(
+    updates: pd.DataFrame,
+    first_success: int | None,
+    eta_repeat: int = 1000,
+    episodes: int = 5000,
+    before: int = 100,
+    after: int = 20,
+) -> float | None:
+    """How much Σ|M∘u| jumps at the schedule's recomputations: at each point
+    p = first success + k·η_repeat (k ≥ 1; at k = 0 the first mask only
+    switches on), the largest update in the `after` episodes from p over the
+    median update of the `before` episodes up to p, averaged over points.
+    For WOGM the same points are a control: no mask changes there."""
+    if first_success is None or pd.isna(first_success):
+        return None
+    by_episode = updates.groupby("episode").agg(
+        typical=("update_abs_sum", "mean"), peak=("update_abs_max", "max")
+    )
+    ratios = []
+    point = int(first_success) + eta_repeat
+    while point + after <= episodes:
+        typical = by_episode.typical.loc[point - before : point - 1].median()
+        peak = by_episode.peak.loc[point : point + after].max()
+        if typical > 0:
+            ratios.append(float(peak / typical))
+        point += eta_repeat
+    return float(sum(ratios) / len(ratios)) if ratios else None
+
+
 def setting(row: pd.Series) -> str:
     """A readable name of a run's setting: method, λ for the large network."""
     if row["network"] == "10x10":
@@ -266,6 +295,32 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
             "test_task_time_median",
             higher=False,
         )
+    for m in ("f-wgm", "u-wgm"):
+        compare(
+            f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)",
+            m,
+            "wogm",
+            "spike_ratio",
+            higher=True,
+        )
+    for name, small, big in (
+        ("wogm", "wogm", "wogm 20x20x20"),
+        ("m-wgm λ=0.5", "m-wgm", "m-wgm 20x20x20 λ=0.5"),
+    ):
+        compare(
+            f"{name} collects less test reward on 3×20 than on 2×10",
+            small,
+            big,
+            "test_reward_scara",
+            higher=True,
+        )
+        compare(
+            f"{name} converges later on 3×20 than on 2×10",
+            small,
+            big,
+            "converged",
+            higher=False,
+        )
     for lam in (0.5, 0.75):
         big = f"m-wgm 20x20x20 λ={lam}"
         compare(
@@ -276,6 +331,87 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
             higher=True,
         )
     return pd.DataFrame(out)
+
+
+REPRODUCTION = (
+    # (the paper's claim, the detailed claims that test it, how many must hold)
+    (
+        "GM methods converge faster than WOGM",
+        [f"{m} converges faster than wogm" for m in METHODS[1:]],
+    ),
+    (
+        "AM-WGM collects the most reward, WOGM the least",
+        [f"am-wgm collects more test reward than {m}" for m in METHODS[:4]]
+        + [f"{m} collects more test reward than wogm" for m in METHODS[1:4]],
+    ),
+    (
+        "M-WGM gives the best task time",
+        [
+            f"m-wgm has a shorter test task time than {m}"
+            for m in METHODS
+            if m != "m-wgm"
+        ],
+    ),
+    (
+        "F-/U-WGM show gradient spikes at mask updates",
+        [
+            f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)"
+            for m in ("f-wgm", "u-wgm")
+        ],
+    ),
+    (
+        "a larger network (3×20) hurts WOGM",
+        [
+            "wogm collects less test reward on 3×20 than on 2×10",
+            "wogm converges later on 3×20 than on 2×10",
+        ],
+    ),
+    (
+        "M-WGM beats WOGM on the larger network",
+        [
+            f"with 3×20, m-wgm 20x20x20 λ={lam} collects more test reward than wogm 3×20"
+            for lam in (0.5, 0.75)
+        ],
+    ),
+)
+
+
+def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
+    """One row per claim of the paper about the robot cell: the detailed
+    comparisons behind it (each ours − other [95 % CI]) and a verdict:
+    reproduced (all hold), partly (some), not reproduced (none), or
+    contradicted (none holds and some go the other way)."""
+    by = claim_table.set_index("claim") if len(claim_table) else pd.DataFrame()
+    rows = []
+    for claim, parts in REPRODUCTION:
+        found = [by.loc[p] for p in parts if p in by.index]
+        verdicts = [f["verdict"] for f in found]
+        held = verdicts.count("reproduced")
+        if not found:
+            verdict_ = "not tested"
+        elif held == len(found):
+            verdict_ = "reproduced"
+        elif held:
+            verdict_ = "partly"
+        elif "contradicted" in verdicts:
+            verdict_ = "contradicted"
+        else:
+            verdict_ = "not reproduced"
+        evidence = "; ".join(
+            f"{f.name} ({f['figure']}): {f['difference']:.3g} "
+            f"[{f['ci_low']:.3g}, {f['ci_high']:.3g}] → {f['verdict']}"
+            for f in found
+        )
+        rows.append(
+            {
+                "claim": claim,
+                "comparisons": len(found),
+                "held": held,
+                "verdict": verdict_,
+                "evidence": evidence,
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -370,11 +506,20 @@ def _write_tables_and_provenance(
         key = run_key(config)
         path = args.out / "runs" / key / "summary.json"
         if path.exists():  # (all of them, unless --report-only on a study under way)
-            rows.append(summary_row(key, group, config, json.loads(path.read_text())))
+            row = summary_row(key, group, config, json.loads(path.read_text()))
+            row["spike_ratio"] = spike_ratio(
+                pd.read_parquet(path.parent / "updates.parquet"),
+                row.get("train_first_success_episode"),
+                config.eta_repeat,
+                config.episodes,
+            )
+            rows.append(row)
     table = pd.DataFrame(rows)
     write_table(args.out / "summary.csv", table)
     write_table(args.out / "table.csv", report(table, BUDGETS[args.budget]["episodes"]))
-    write_table(args.out / "claims.csv", claims(table))
+    claim_table = claims(table)
+    write_table(args.out / "claims.csv", claim_table)
+    write_table(args.out / "reproduction.csv", reproduction(claim_table))
     if args.report_only:
         print(f"report of {len(rows)} finished runs: {args.out / 'table.csv'}")
         return

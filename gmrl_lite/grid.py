@@ -1,0 +1,241 @@
+"""Answers from a committed sweep grid (`data/sweeps/<name>/`): the notebooks'
+sliders pick a grid point and see its seeds' learning curves at once, with
+no training.
+
+`load_grid("robot_cell")` reads what `python -m gmrl_lite sweep
+sweeps/robot_cell_grid.toml` made.  A point is chosen by field values
+(`method="m-wgm", lam=0.5, zeta=0.99`); a field not given takes the value
+the runs of that method share (the config default), so the WOGM baseline is
+simply `method="wogm"`.  Curves are the IQM over seeds with a 95 % bootstrap
+band (`gmrl_lite.stats`); with the grid's 3 seeds a band is a rough guide,
+the 10-seed study in `data/robot_cell/` is the evidence.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from scipy.stats import bootstrap, trim_mean
+
+from gmrl_lite.plots import METHOD_COLORS
+from gmrl_lite.stats import bootstrap_ci, iqm
+from gmrl_lite.sweep import load
+
+ROOT = Path(__file__).resolve().parents[1]
+SWEEPS = ROOT / "data" / "sweeps"
+CURVE_LABELS = {
+    "success": "share of successful training episodes",
+    "reward": "reward per training episode",
+    "steps": "steps per training episode",
+    "lam": "λ",
+    "update_abs_sum": "Σ|M∘u| per update (mean over the bin)",
+    "update_abs_max": "Σ|M∘u| per update (max over the bin)",
+}
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float | int) and isinstance(b, float | int):
+        return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
+def _cell(value: Any) -> Any:
+    """A value as the results table holds it (lists as JSON text)."""
+    return json.dumps(list(value)) if isinstance(value, list | tuple) else value
+
+
+@dataclass
+class Grid:
+    """One sweep's results (a row per run) and learning curves (by key)."""
+
+    name: str
+    results: pd.DataFrame
+    curves: pd.DataFrame
+    fields: list[str]
+    """The swept fields (the results' columns before the metrics)."""
+
+    def runs(self, **where: Any) -> pd.DataFrame:
+        """The runs of one point.  Fields not given must agree among the
+        method's runs (else ValueError listing the choices)."""
+        rows = self.results
+        for name, value in where.items():
+            if name not in rows:
+                raise ValueError(f"unknown field {name!r}; fields are {self.fields}")
+            rows = rows[[_same(v, _cell(value)) for v in rows[name]]]
+        if rows.empty:
+            raise ValueError(f"no run in the {self.name} grid with {where}")
+        for name in self.fields:
+            if name in where or name == "seed":
+                continue
+            if rows[name].nunique(dropna=False) > 1:
+                choices = sorted(rows[name].dropna().unique().tolist())
+                raise ValueError(f"{where}: choose {name} among {choices}")
+        return rows
+
+    def values(self, field: str, **where: Any) -> list[Any]:
+        """The grid's values of `field` among the runs matching `where`."""
+        rows = self.results
+        for name, value in where.items():
+            rows = rows[[_same(v, _cell(value)) for v in rows[name]]]
+        return sorted(rows[field].dropna().unique().tolist())
+
+    def metric(self, metric: str, **where: Any) -> dict[str, float]:
+        """IQM over the point's seeds of a results column, with its CI."""
+        x = self.runs(**where)[metric].dropna().to_numpy(float)
+        if len(x) == 0:
+            return {"iqm": math.nan, "low": math.nan, "high": math.nan, "n": 0}
+        low, high = bootstrap_ci(x)
+        return {"iqm": iqm(x), "low": low, "high": high, "n": int(len(x))}
+
+    def band(self, y: str, **where: Any) -> pd.DataFrame:
+        """Per curve bin: the IQM of `y` over the point's seeds and its CI."""
+        keys = set(self.runs(**where).key)
+        c = self.curves[self.curves.key.isin(keys)]
+        x = "episode_bin" if "episode_bin" in c else "global_step"
+        a = c.pivot_table(index="key", columns=x, values=y, aggfunc="mean")
+        a = a.dropna(axis=1).to_numpy(float), a.dropna(axis=1).columns
+        values, at = a
+        point = trim_mean(values, 0.25, axis=0)
+        low = high = point
+        if len(values) >= 2:  # all bins at once: resample seeds (rows)
+            res = bootstrap(
+                (values,),
+                lambda v, axis: trim_mean(v, 0.25, axis=axis),
+                axis=0,
+                n_resamples=2000,
+                method="percentile",
+                rng=np.random.default_rng(0),
+            )
+            low, high = res.confidence_interval.low, res.confidence_interval.high
+        return pd.DataFrame({x: at, "iqm": point, "low": low, "high": high})
+
+    def table(self, metric: str, x: str, y: str, **where: Any) -> pd.DataFrame:
+        """IQM of `metric` over seeds for every (y, x) of the grid: a heatmap."""
+        out = pd.DataFrame(
+            index=self.values(y, **where), columns=self.values(x, **where), dtype=float
+        )
+        for yv in out.index:
+            for xv in out.columns:
+                try:
+                    out.loc[yv, xv] = self.metric(metric, **where, **{x: xv, y: yv})[
+                        "iqm"
+                    ]
+                except ValueError:
+                    pass
+        out.index.name, out.columns.name = y, x
+        return out
+
+
+def load_grid(name: str = "robot_cell", root: str | Path = SWEEPS) -> Grid:
+    """The sweep in `root/name` (FileNotFoundError naming the command that makes it)."""
+    folder = Path(root) / name
+    if not (folder / "results.csv").exists():
+        raise FileNotFoundError(
+            f"no sweep results in {folder}: run "
+            f"`python -m gmrl_lite sweep sweeps/{name}_grid.toml`"
+        )
+    results, curves = load(folder)
+    prov = json.loads((folder / "PROVENANCE.json").read_text())
+    fields = []
+    for block in prov.get("grid", []) + prov.get("sample", []):
+        fields += [
+            k for k in block if k not in fields and k not in ("samples", "sample_seed")
+        ]
+    fields = [f for f in [*fields, "seed"] if f in results]
+    return Grid(name, results, curves, fields)
+
+
+def plot_band(
+    ax: Axes, band: pd.DataFrame, label: str, color: str | None = None
+) -> None:
+    """An IQM line with its shaded confidence band."""
+    x = band.columns[0]
+    ax.plot(band[x], band.iqm, label=label, color=color)
+    ax.fill_between(band[x], band.low, band.high, color=color, alpha=0.2, linewidth=0)
+
+
+def plot_points(
+    grid: Grid,
+    points: Sequence[dict[str, Any]],
+    ys: Sequence[str] = ("success", "update_abs_max"),
+    *,
+    labels: Sequence[str] | None = None,
+    title: str = "",
+    logy: Sequence[str] = ("update_abs_sum", "update_abs_max"),
+) -> Figure:
+    """One panel per curve `ys`, one IQM band per grid point."""
+    fig, axes = plt.subplots(1, len(ys), figsize=(5.2 * len(ys), 3.4), squeeze=False)
+    labels = labels or [", ".join(f"{k}={v}" for k, v in p.items()) for p in points]
+    n = 0
+    for point, label in zip(points, labels, strict=True):
+        n = max(n, len(grid.runs(**point)))
+        color = METHOD_COLORS.get(point.get("method")) if len(points) <= 5 else None
+        if sum(p.get("method") == point.get("method") for p in points) > 1:
+            color = None
+        for ax, y in zip(axes[0], ys, strict=True):
+            plot_band(ax, grid.band(y, **point), label, color)
+    for ax, y in zip(axes[0], ys, strict=True):
+        ax.set(xlabel="training episode", ylabel=CURVE_LABELS.get(y, y))
+        if y in logy:
+            ax.set_yscale("log")
+        if y == "success":
+            ax.set_ylim(-0.02, 1.02)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(f"{title}  (IQM over {n} seeds, 95 % bootstrap band)".strip())
+    fig.tight_layout()
+    return fig
+
+
+def plot_table(
+    table: pd.DataFrame, *, title: str = "", fmt: str = ".0f", cmap: str = "viridis_r"
+) -> Figure:
+    """A heatmap of `Grid.table` with the values written in the cells."""
+    fig, ax = plt.subplots(
+        figsize=(1.3 * len(table.columns) + 2, 0.55 * len(table) + 1.6)
+    )
+    a = table.to_numpy(float)
+    image = ax.imshow(a, cmap=cmap, aspect="auto")
+    ax.set_xticks(range(a.shape[1]), [f"{v:g}" for v in table.columns])
+    ax.set_yticks(range(a.shape[0]), [f"{v:g}" for v in table.index])
+    ax.set(xlabel=table.columns.name, ylabel=table.index.name, title=title)
+    for i, j in np.ndindex(a.shape):
+        if np.isfinite(a[i, j]):
+            ax.text(
+                j,
+                i,
+                format(a[i, j], fmt),
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="w",
+            )
+    fig.colorbar(image, ax=ax)
+    fig.tight_layout()
+    return fig
+
+
+def grid_slider(
+    label: str, values: Sequence[Any], value: Any = None
+) -> widgets.SelectionSlider:
+    """A slider over a grid's values (label exactly as given, e.g. "λ")."""
+    values = list(values)
+    if not values:
+        raise ValueError(f"no grid values for the {label} slider")
+    value = values[len(values) // 2] if value is None else value
+    return widgets.SelectionSlider(
+        options=[(f"{v:g}" if isinstance(v, float) else str(v), v) for v in values],
+        value=value,
+        description=label,
+        continuous_update=False,
+    )
