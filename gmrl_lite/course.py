@@ -115,13 +115,19 @@ def data_provenance(data_dir: str | Path = ROOT / "data") -> list[dict[str, Any]
     `date`.  Returns one dict per study, with `study` (its folder name) added.
     """
     found = []
-    for path in sorted(Path(data_dir).glob("*/PROVENANCE.json")):
+    data_dir = Path(data_dir)
+    paths = [
+        *data_dir.glob("*/PROVENANCE.json"),
+        *data_dir.glob("sweeps/*/PROVENANCE.json"),
+    ]
+    for path in sorted(paths):
         entry = json.loads(path.read_text())
         if not isinstance(entry, dict) or "command" not in entry:
             raise ValueError(
                 f"{path}: a provenance file is a JSON object with a 'command'"
             )
-        found.append({**entry, "study": path.parent.name})  # the folder names it
+        # the folder names it (a sweep: sweeps/<name>)
+        found.append({**entry, "study": path.parent.relative_to(data_dir).as_posix()})
     return found
 
 

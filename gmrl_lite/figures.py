@@ -353,6 +353,51 @@ def fig_work_pieces(study: Study) -> Figure:
     return _curve_and_bars(study, METHODS, "work_pieces", title)
 
 
+def fig_spikes(
+    study: Study,
+    methods: Sequence[str] = ("wogm", "f-wgm", "u-wgm"),
+    before: int = 100,
+    after: int = 100,
+    eta_repeat: int = 1000,
+) -> Figure:
+    """The spikes, aligned: Σ|M∘u| (max per episode) around each mask
+    recomputation after the first (first success + k·η_repeat, k ≥ 1),
+    relative to the median of the `before` episodes up to it.  Each seed's
+    points fall at other episodes, so only aligning them shows the spikes;
+    WOGM at the same points is the control."""
+    rows = []
+    summary = study.summary[study.summary.setting.isin(methods)]
+    up = study.updates.groupby(["key", "episode"]).update_abs_max.max()
+    typical = study.updates.groupby(["key", "episode"]).update_abs_sum.mean()
+    for run in summary.itertuples():
+        if pd.isna(run.train_first_success_episode):
+            continue
+        peak, base = up.loc[run.key], typical.loc[run.key]
+        point = int(run.train_first_success_episode) + eta_repeat
+        while point + after <= run.train_episodes:
+            ref = base.loc[point - before : point - 1].median()
+            window = peak.loc[point - before : point + after]
+            rows += [
+                (run.setting, run.seed, e - point, v / ref)
+                for e, v in window.items()
+                if ref > 0
+            ]
+            point += eta_repeat
+    d = pd.DataFrame(rows, columns=["setting", "seed", "offset", "ratio"])
+    band = iqm_band(d, "offset", "ratio", bin=5)
+    fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
+    plot_band(ax, band, x="offset", label_order=methods)
+    ax.axvline(0, c="k", ls=":", lw=0.8)
+    ax.set(
+        xlabel="training episodes from a mask recomputation",
+        ylabel="Σ|M∘u| (max) / median before",
+        title="aligned at the recomputations",
+    )
+    ax.legend(fontsize=8)
+    note = "5-episode bins; WOGM: the same episodes, no mask"
+    return _finish(fig, "Gradient spikes at mask recomputations (2×10)", [band], note)
+
+
 PAPER_FIGURES: dict[str, Callable[[Study], Figure]] = {
     "gradients": fig_gradients,
     "active_neurons": fig_active_neurons,

@@ -90,9 +90,13 @@ class Grid:
             rows = rows[[_same(v, _cell(value)) for v in rows[name]]]
         return sorted(rows[field].dropna().unique().tolist())
 
-    def metric(self, metric: str, **where: Any) -> dict[str, float]:
-        """IQM over the point's seeds of a results column, with its CI."""
-        x = self.runs(**where)[metric].dropna().to_numpy(float)
+    def metric(
+        self, metric: str, fill: float | None = None, **where: Any
+    ) -> dict[str, float]:
+        """IQM over the point's seeds of a results column, with its CI;
+        `fill` replaces missing values (a run that never converged)."""
+        x = self.runs(**where)[metric]
+        x = (x if fill is None else x.fillna(fill)).dropna().to_numpy(float)
         if len(x) == 0:
             return {"iqm": math.nan, "low": math.nan, "high": math.nan, "n": 0}
         low, high = bootstrap_ci(x)
@@ -120,7 +124,9 @@ class Grid:
             low, high = res.confidence_interval.low, res.confidence_interval.high
         return pd.DataFrame({x: at, "iqm": point, "low": low, "high": high})
 
-    def table(self, metric: str, x: str, y: str, **where: Any) -> pd.DataFrame:
+    def table(
+        self, metric: str, x: str, y: str, fill: float | None = None, **where: Any
+    ) -> pd.DataFrame:
         """IQM of `metric` over seeds for every (y, x) of the grid: a heatmap."""
         out = pd.DataFrame(
             index=self.values(y, **where), columns=self.values(x, **where), dtype=float
@@ -128,9 +134,8 @@ class Grid:
         for yv in out.index:
             for xv in out.columns:
                 try:
-                    out.loc[yv, xv] = self.metric(metric, **where, **{x: xv, y: yv})[
-                        "iqm"
-                    ]
+                    at = {**where, x: xv, y: yv}
+                    out.loc[yv, xv] = self.metric(metric, fill, **at)["iqm"]
                 except ValueError:
                     pass
         out.index.name, out.columns.name = y, x
@@ -211,6 +216,8 @@ def plot_table(
     ax.set(xlabel=table.columns.name, ylabel=table.index.name, title=title)
     for i, j in np.ndindex(a.shape):
         if np.isfinite(a[i, j]):
+            r, g, b, _ = image.cmap(image.norm(a[i, j]))
+            color = "k" if 0.299 * r + 0.587 * g + 0.114 * b > 0.5 else "w"
             ax.text(
                 j,
                 i,
@@ -218,7 +225,7 @@ def plot_table(
                 ha="center",
                 va="center",
                 fontsize=8,
-                color="w",
+                color=color,
             )
     fig.colorbar(image, ax=ax)
     fig.tight_layout()

@@ -74,3 +74,13 @@ def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> None:
     allowed = list(allowed)
     if value not in allowed:
         raise ValueError(f"parameter {name} must be one of {allowed}, got {value!r}")
+
+
+def show(fig: Any) -> None:
+    """Display a matplotlib figure once and close it (the inline backend
+    would otherwise draw every figure still open a second time)."""
+    import matplotlib.pyplot as plt
+    from IPython.display import display
+
+    display(fig)
+    plt.close(fig)

@@ -258,3 +258,87 @@ def plot_robot_cell_training(
         fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+LIVE_PANELS = {
+    "success": "share of successful training episodes",
+    "update_abs_sum": "Σ|M∘u| per update (SCARA)",
+    "update_std": "rolling std of Σ|M∘u| (SCARA)",
+    "lam": "λ (SCARA)",
+    "active_mask": "active weights (share, mean over layers)",
+    "mean_momentum": "mean of M_ζ (mean over layers)",
+}
+"""The panels `plot_live_runs` can draw, with their axis labels."""
+
+
+def schedule_points(result: object) -> list[int]:
+    """The training episodes at which a run's schedule fired (F-/U-WGM mask
+    recomputations, AM-WGM λ changes): η_start + k·η_repeat up to the end."""
+    group = result.trainer.opts[0].param_groups[0]  # type: ignore[attr-defined]
+    start = group["gm_state"]["start"]
+    if start is None or group["method"] in ("wogm", "m-wgm"):
+        return []
+    return list(range(int(start), result.config.episodes + 1, group["eta_repeat"]))  # type: ignore[attr-defined]
+
+
+def plot_live_runs(
+    results: dict[str, object],
+    panels: Sequence[str] = ("success", "update_abs_sum", "lam"),
+    *,
+    window: int = 100,
+    points: bool = True,
+    title: str | None = None,
+) -> Figure:
+    """Side-by-side panels of a few live robot-cell runs (`{label: RunResult}`)
+    over training episodes; `points`: dotted lines at each run's schedule
+    points (where F-/U-WGM recompute the mask)."""
+    unknown = [p for p in panels if p not in LIVE_PANELS]
+    if unknown:
+        raise ValueError(
+            f"unknown panel {unknown[0]!r}; panels are {list(LIVE_PANELS)}"
+        )
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=(4.6 * len(panels), 3.3), squeeze=False
+    )
+    for label, result in results.items():
+        method = result.config.method  # type: ignore[attr-defined]
+        color = METHOD_COLORS.get(method)
+        ep = result.episodes  # type: ignore[attr-defined]
+        ep = ep[ep.phase == "train"]
+        up = result.updates  # type: ignore[attr-defined]
+        up = up[up.robot == up.robot.iloc[0]]
+        layers = result.layers  # type: ignore[attr-defined]
+        layers = (
+            layers[layers.robot == layers.robot.iloc[0]]
+            .groupby("episode")
+            .mean(numeric_only=True)
+        )
+        roll = max(1, min(window, len(ep)))
+        for ax, panel in zip(axes[0], panels, strict=True):
+            if panel == "success":
+                y = ep.success.astype(float).rolling(roll, min_periods=1).mean()
+                ax.plot(ep.episode, y, label=label, color=color)
+            elif panel == "update_abs_sum":
+                ax.plot(up.episode, up.update_abs_sum, label=label, color=color, lw=0.6)
+            elif panel == "update_std":
+                r = max(2, min(window, len(up)))
+                y = up.update_abs_sum.rolling(r, min_periods=2).std()
+                ax.plot(up.episode, y, label=label, color=color)
+            elif panel == "lam":
+                ax.plot(ep.episode, ep.lam_scara, label=label, color=color)
+            else:
+                ax.plot(layers.index, layers[panel], label=label, color=color)
+            if points and panel in ("update_abs_sum", "lam"):
+                for p in schedule_points(result):
+                    ax.axvline(p, color=color, ls=":", lw=0.8)
+    for ax, panel in zip(axes[0], panels, strict=True):
+        ax.set(xlabel="training episode", ylabel=LIVE_PANELS[panel])
+        if panel == "update_abs_sum":
+            ax.set_yscale("log")
+        if panel == "success":
+            ax.set_ylim(-0.02, 1.02)
+    axes[0][0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig

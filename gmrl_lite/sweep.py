@@ -378,7 +378,7 @@ def plan(spec: Spec) -> list[Run]:
     """Every run of the spec, validated (SpecError names a bad entry)."""
     trainer = TRAINER_SPECS.get(spec.trainer)
     points = spec.points()
-    runs = []
+    runs, seen = [], set()
     for point in points:
         try:
             config = trainer.resolve(spec, point)
@@ -387,7 +387,10 @@ def plan(spec: Spec) -> list[Run]:
                 f"{k}={v!r}" for k, v in point.items() if k not in spec.base
             )
             raise SpecError(f"bad value in the run {where}: {err}") from err
-        runs.append(Run(run_key(spec.trainer, config), point, config))
+        key = run_key(spec.trainer, config)
+        if key not in seen:  # two points that resolve to one config: one run
+            seen.add(key)
+            runs.append(Run(key, point, config))
     return runs
 
 

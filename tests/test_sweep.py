@@ -96,6 +96,16 @@ def test_overlapping_blocks_give_one_run_each(tmp_path):
     )
 
 
+def test_points_that_resolve_to_one_config_are_one_run(tmp_path):
+    # lam=0.5 is the default: {method} and {method, lam=0.5} are the same run
+    spec = tiny_spec(
+        tmp_path,
+        grid=[{"method": ["m-wgm"]}, {"method": ["m-wgm"], "lam": [0.5, 0.75]}],
+    )
+    runs = plan(spec)
+    assert len(runs) == 2 * 2 and len({r.key for r in runs}) == 4
+
+
 def test_sampling_is_reproducible_and_within_bounds(tmp_path):
     block = {
         "samples": 5,

@@ -1,0 +1,31 @@
+"""Checks for notebooks/07_network_size.ipynb."""
+
+PARAMETERS = {
+    "EPISODES": 40,
+    "TEST_EPISODES": 4,
+    "NUM_ENVS": 2,
+    "SEED": 0,
+    "LAM": 0.5,
+    "LIVE_EPISODES": 4,
+}
+BAD_PARAMETERS = {"LAM": -1}
+BAD_MESSAGE = "parameter LAM must be in"
+
+
+def check(records: dict) -> None:
+    small, large = records["parameters"]["2×10"], records["parameters"]["3×20"]
+    assert 3 * small < large < 6 * small
+    assert records["train_episodes"] == [40, 40, 40]
+    assert records["large_layers"] == 4 + 4 + 4  # body 3 + each head 3 + output
+    assert all(0 <= m <= 1 for m in records["large_momentum"])
+    assert records["grid_lams_large"] == [0.25, 0.5, 0.75, 1.0]
+    assert all(1 <= v <= 3001 for v in records["grid_converged"].values())
+    verdicts = records["reproduction"]
+    assert len(verdicts) == 6
+    assert set(verdicts.values()) <= {
+        "reproduced",
+        "partly",
+        "not reproduced",
+        "contradicted",
+        "not tested",
+    }
