@@ -8,7 +8,7 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 export MPLBACKEND ?= agg
 export MUJOCO_GL ?= egl
 
-.PHONY: setup lab test browser course lint format bench study clean mujoco-gl
+.PHONY: setup lab test browser course lint format bench study sweep clean mujoco-gl
 
 setup: $(STAMP)
 
@@ -64,6 +64,12 @@ bench: setup
 # The paper's robot-cell study into data/robot_cell/ (resumable: finished runs are kept).
 study: setup
 	$(PY) -m gmrl_lite study robot-cell
+
+# The committed sweeps under data/sweeps/ (resumable; WORKERS local processes, default all cores).
+WORKERS ?=
+sweep: setup
+	$(PY) -m gmrl_lite sweep sweeps/robot_cell_grid.toml $(if $(WORKERS),--workers $(WORKERS))
+	$(PY) -m gmrl_lite sweep sweeps/cartpole_grid.toml $(if $(WORKERS),--workers $(WORKERS))
 
 clean:
 	rm -rf build runs test-artifacts .pytest_cache

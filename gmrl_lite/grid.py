@@ -246,3 +246,44 @@ def grid_slider(
         description=label,
         continuous_update=False,
     )
+
+
+def plot_sensitivity(
+    grid: Grid,
+    metric: str,
+    x: str,
+    by: str,
+    *,
+    fill: float | None = None,
+    baseline: dict[str, Any] | None = None,
+    ax: Axes | None = None,
+    **where: Any,
+) -> Figure:
+    """`metric` against `x`, one line per value of `by` (IQM over seeds with
+    95 % bootstrap error bars); `baseline` a point drawn as a horizontal band."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+    else:
+        fig = ax.figure
+    for value in grid.values(by, **where):
+        rows = []
+        for xv in grid.values(x, **where, **{by: value}):
+            try:
+                m = grid.metric(metric, fill, **where, **{by: value, x: xv})
+            except ValueError:
+                continue
+            rows.append((xv, m["iqm"], m["low"], m["high"]))
+        if rows:
+            xs, mid, low, high = map(np.asarray, zip(*rows, strict=True))
+            err = [mid - low, high - mid]
+            ax.errorbar(
+                xs, mid, yerr=err, marker="o", capsize=3, label=f"{by}={value:g}"
+            )
+    if baseline is not None:
+        m = grid.metric(metric, fill, **baseline)
+        ax.axhline(m["iqm"], color="k", ls=":", label="wogm")
+        ax.axhspan(m["low"], m["high"], color="k", alpha=0.1, lw=0)
+    ax.set(xlabel=x, ylabel=metric)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig

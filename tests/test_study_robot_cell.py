@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pandas as pd
+import pytest
 
 from gmrl_lite.studies import robot_cell as study
 
@@ -84,3 +86,53 @@ def test_study_runs_resumes_and_keeps_each_result_once(tmp_path):
     assert all(
         s["git_commit"] is None or len(s["git_commit"]) == 40 for s in prov["sessions"]
     )
+
+
+def test_spike_ratio_measures_the_jump_after_each_recomputation():
+    from gmrl_lite.studies.robot_cell import spike_ratio
+
+    episodes = np.arange(1, 3001)
+    mean = np.ones(len(episodes))
+    peak = np.ones(len(episodes))
+    for point in (1100, 2100):  # first success 100, η_repeat 1000
+        peak[point + 4] = 3.0  # a spike 4 episodes after the recomputation
+    updates = pd.DataFrame(
+        {"episode": episodes, "update_abs_sum": mean, "update_abs_max": peak}
+    )
+    assert spike_ratio(updates, 100, 1000, 3000) == pytest.approx(3.0)
+    assert spike_ratio(updates, None, 1000, 3000) is None
+    assert spike_ratio(updates, 2990, 1000, 3000) is None  # no point after the first
+    flat = updates.assign(update_abs_max=1.0)
+    assert spike_ratio(flat, 100, 1000, 3000) == pytest.approx(1.0)
+
+
+def test_reproduction_verdicts_follow_their_comparisons():
+    from gmrl_lite.studies.robot_cell import REPRODUCTION, reproduction
+
+    claim, parts = REPRODUCTION[0]
+
+    def table(verdicts):
+        return pd.DataFrame(
+            {
+                "claim": parts[: len(verdicts)],
+                "figure": "converged",
+                "difference": -1.0,
+                "ci_low": -2.0,
+                "ci_high": 0.5,
+                "verdict": verdicts,
+            }
+        )
+
+    def verdict_of(verdicts):
+        out = reproduction(table(verdicts)).set_index("claim")
+        return out.loc[claim, "verdict"], out.loc[claim, "held"]
+
+    n = len(parts)
+    assert verdict_of(["reproduced"] * n) == ("reproduced", n)
+    assert verdict_of(["reproduced"] + ["inconclusive"] * (n - 1)) == ("partly", 1)
+    assert verdict_of(["inconclusive"] * n)[0] == "not reproduced"
+    assert (
+        verdict_of(["contradicted"] + ["inconclusive"] * (n - 1))[0] == "contradicted"
+    )
+    others = reproduction(table(["reproduced"])).set_index("claim")
+    assert others.loc[REPRODUCTION[-1][0], "verdict"] == "not tested"

@@ -334,15 +334,18 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
 
 
 REPRODUCTION = (
-    # (the paper's claim, the detailed claims that test it, how many must hold)
+    # (the paper's claim, the detailed comparisons (claims()) that test it)
     (
         "GM methods converge faster than WOGM",
         [f"{m} converges faster than wogm" for m in METHODS[1:]],
     ),
     (
-        "AM-WGM collects the most reward, WOGM the least",
-        [f"am-wgm collects more test reward than {m}" for m in METHODS[:4]]
-        + [f"{m} collects more test reward than wogm" for m in METHODS[1:4]],
+        "AM-WGM collects the most reward",
+        [f"am-wgm collects more test reward than {m}" for m in METHODS[:4]],
+    ),
+    (
+        "WOGM collects the least reward",
+        [f"{m} collects more test reward than wogm" for m in METHODS[1:]],
     ),
     (
         "M-WGM gives the best task time",

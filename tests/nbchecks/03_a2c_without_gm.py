@@ -19,3 +19,4 @@ def check(records: dict) -> None:
     )  # nobody beats the optimum
     assert records["train_rewards_finite"] is True
     assert records["study_wogm_seeds"] >= 0
+    assert records.get("study_optimum", 83) == 83

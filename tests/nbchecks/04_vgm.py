@@ -26,6 +26,10 @@ def check(records: dict) -> None:
     assert records["grid_etas"] == [250, 1000]
     assert records["grid_seeds"] == 3
     assert records["heat_shape"] == [2, 5]
-    assert set(records["spike_verdicts"]) <= {"reproduced", "inconclusive", "contradicted"}
+    assert set(records["spike_verdicts"]) <= {
+        "reproduced",
+        "inconclusive",
+        "contradicted",
+    }
     assert len(records["spike_verdicts"]) == 2
     assert len(records["convergence_verdicts"]) == 2

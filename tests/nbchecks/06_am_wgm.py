@@ -19,7 +19,11 @@ BAD_MESSAGE = "parameter ALPHA must be in"
 def check(records: dict) -> None:
     final = records["rules_final_lam"]
     # the sign-safe rule loosens the mask whenever the reward rises, whatever its sign
-    for history in ("rising by +1 per point", "rising, negative", "crossing zero (rising)"):
+    for history in (
+        "rising by +1 per point",
+        "rising, negative",
+        "crossing zero (rising)",
+    ):
         assert final[f"{history} | improvement"] == 0.0
         assert final[f"{history} | paper"] > 0.5  # the pseudo-code tightens it
     assert final["rising ×1.2 per point | paper"] < 0.5  # geometric growth: both loosen

@@ -21,7 +21,7 @@ def check(records: dict) -> None:
     assert records["grid_lams_large"] == [0.25, 0.5, 0.75, 1.0]
     assert all(1 <= v <= 3001 for v in records["grid_converged"].values())
     verdicts = records["reproduction"]
-    assert len(verdicts) == 6
+    assert len(verdicts) == 7
     assert set(verdicts.values()) <= {
         "reproduced",
         "partly",
