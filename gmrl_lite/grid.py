@@ -41,6 +41,7 @@ CURVE_LABELS = {
     "lam": "λ",
     "update_abs_sum": "Σ|M∘u| per update (mean over the bin)",
     "update_abs_max": "Σ|M∘u| per update (max over the bin)",
+    "avg_return": "training return (moving average of 100 episodes)",
 }
 
 
@@ -190,8 +191,9 @@ def plot_points(
             color = None
         for ax, y in zip(axes[0], ys, strict=True):
             plot_band(ax, grid.band(y, **point), label, color)
+    xlabel = "training episode" if "episode_bin" in grid.curves else "environment step"
     for ax, y in zip(axes[0], ys, strict=True):
-        ax.set(xlabel="training episode", ylabel=CURVE_LABELS.get(y, y))
+        ax.set(xlabel=xlabel, ylabel=CURVE_LABELS.get(y, y))
         if y in logy:
             ax.set_yscale("log")
         if y == "success":

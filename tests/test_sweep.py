@@ -400,3 +400,19 @@ def test_notebook_sweep_collects_the_recorded_values(tmp_path):
         plan(Spec.from_dict({**spec.__dict__, "grid": [{"y": [1]}]}))
     with pytest.raises(SpecError, match="x must be like its default"):
         plan(Spec.from_dict({**spec.__dict__, "grid": [{"x": ["one"]}]}))
+
+
+@pytest.mark.slow
+def test_a_committed_grid_run_reproduces_exactly():
+    """The committed robot-cell grid is remade by its command: rerunning one
+    of its runs from the stored config gives the stored summary."""
+    from gmrl_lite.sweep import execute
+
+    runs = ROOT / "data" / "sweeps" / "robot_cell" / "runs"
+    stored = [json.loads(p.read_text()) for p in sorted(runs.glob("*.json"))]
+    wogm = [r for r in stored if r["config"]["method"] == "wogm"]
+    assert wogm, "the committed grid has no WOGM run"
+    run = min(wogm, key=lambda r: (r["config"]["body"], r["config"]["seed"]))
+    again = execute("robot-cell", run["config"])
+    assert again["summary"] == run["summary"]
+    assert again["curve"] == run["curve"]
