@@ -300,9 +300,12 @@ def plot_live_runs(
     fig, axes = plt.subplots(
         1, len(panels), figsize=(4.6 * len(panels), 3.3), squeeze=False
     )
-    for label, result in results.items():
+    methods = [r.config.method for r in results.values()]  # type: ignore[attr-defined]
+    for i, (label, result) in enumerate(results.items()):
         method = result.config.method  # type: ignore[attr-defined]
-        color = METHOD_COLORS.get(method)
+        # the method's colour, unless a method runs twice: then one per run
+        distinct = len(set(methods)) == len(methods)
+        color = METHOD_COLORS.get(method) if distinct else f"C{i}"
         ep = result.episodes  # type: ignore[attr-defined]
         ep = ep[ep.phase == "train"]
         up = result.updates  # type: ignore[attr-defined]
@@ -326,7 +329,7 @@ def plot_live_runs(
                 ax.plot(up.episode, y, label=label, color=color)
             elif panel == "lam":
                 ax.plot(ep.episode, ep.lam_scara, label=label, color=color)
-            else:
+            elif method != "wogm":  # WOGM has no mask
                 ax.plot(layers.index, layers[panel], label=label, color=color)
             if points and panel in ("update_abs_sum", "lam"):
                 for p in schedule_points(result):

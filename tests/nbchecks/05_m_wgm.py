@@ -27,4 +27,10 @@ def check(records: dict) -> None:
     cv = records["cv_iqm"]
     assert set(cv) == {"wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm"}
     assert all(0 < v < 10 for v in cv.values())
-    assert len(records["m_wgm_verdicts"]) == 2
+    verdicts = records["m_wgm_verdicts"]
+    assert len(verdicts) == 4  # converges, reward, task time against wogm; vs u-wgm
+    assert verdicts["m-wgm has a shorter test task time than u-wgm"] in (
+        "reproduced",
+        "inconclusive",
+        "contradicted",
+    )

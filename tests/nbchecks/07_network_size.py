@@ -16,7 +16,7 @@ def check(records: dict) -> None:
     small, large = records["parameters"]["2×10"], records["parameters"]["3×20"]
     assert 3 * small < large < 6 * small
     assert records["train_episodes"] == [40, 40, 40]
-    assert records["large_layers"] == 4 + 4 + 4  # body 3 + each head 3 + output
+    assert records["large_layers"] == 3 + 4 + 4  # body 3; each head 3 hidden + output
     assert all(0 <= m <= 1 for m in records["large_momentum"])
     assert records["grid_lams_large"] == [0.25, 0.5, 0.75, 1.0]
     assert all(1 <= v <= 3001 for v in records["grid_converged"].values())
