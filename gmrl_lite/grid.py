@@ -67,8 +67,9 @@ class Grid:
     """The swept fields (the results' columns before the metrics)."""
 
     def runs(self, **where: Any) -> pd.DataFrame:
-        """The runs of one point.  Fields not given must agree among the
-        method's runs (else ValueError listing the choices)."""
+        """The runs of one point.  A field not given takes the one value the
+        matching runs share, or else its default (the runs whose block did
+        not set it); otherwise ValueError lists the choices."""
         rows = self.results
         for name, value in where.items():
             if name not in rows:
@@ -77,11 +78,15 @@ class Grid:
         if rows.empty:
             raise ValueError(f"no run in the {self.name} grid with {where}")
         for name in self.fields:
-            if name in where or name == "seed":
+            if name in where or name == "seed" or rows[name].nunique(dropna=False) < 2:
                 continue
-            if rows[name].nunique(dropna=False) > 1:
-                choices = sorted(rows[name].dropna().unique().tolist())
-                raise ValueError(f"{where}: choose {name} among {choices}")
+            if "set_fields" in rows:  # prefer the runs that left it at its default
+                default = rows[[name not in json.loads(f) for f in rows.set_fields]]
+                if len(default) and default[name].nunique(dropna=False) == 1:
+                    rows = default
+                    continue
+            choices = sorted(rows[name].dropna().unique().tolist())
+            raise ValueError(f"{where}: choose {name} among {choices}")
         return rows
 
     def values(self, field: str, **where: Any) -> list[Any]:

@@ -631,7 +631,14 @@ def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
             k: json.dumps(v) if isinstance(v, list) else v for k, v in point.items()
         }
         rows.append(
-            {"key": run.key, **point, **data["summary"], "seconds": data["seconds"]}
+            {
+                "key": run.key,
+                **point,
+                **data["summary"],
+                "seconds": data["seconds"],
+                # which swept fields this run's block set (the others: defaults)
+                "set_fields": json.dumps(sorted(set(run.point) & set(columns))),
+            }
         )
         curves += [{"key": run.key, **row} for row in data["curve"]]
     table = pd.DataFrame(rows)

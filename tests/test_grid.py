@@ -113,3 +113,25 @@ def test_plots_and_sliders(folder):
 def test_a_missing_sweep_names_the_command(tmp_path):
     with pytest.raises(FileNotFoundError, match="sweep sweeps/nothing_grid.toml"):
         load_grid("nothing", tmp_path)
+
+
+def test_a_field_not_given_is_at_its_default(folder):
+    """When a block also set a field (a WOGM at another lr), the runs that
+    left it at its default answer for a point that does not name it."""
+    out = folder / "toy"
+    results = pd.read_csv(out / "results.csv")
+    extra = results[results.method == "wogm"].assign(
+        key=lambda d: d.key + "lr", lr=0.002, score=-1.0
+    )
+    results = pd.concat([results.assign(lr=np.nan), extra], ignore_index=True)
+    results["set_fields"] = [
+        json.dumps(["lr", "method"] if k.endswith("lr") else ["method"])
+        for k in results.key
+    ]
+    results.to_csv(out / "results.csv", index=False)
+    prov = json.loads((out / "PROVENANCE.json").read_text())
+    prov["grid"].append({"method": ["wogm"], "lr": [0.002]})
+    (out / "PROVENANCE.json").write_text(json.dumps(prov))
+    grid = load_grid("toy", folder)
+    assert grid.runs(method="wogm").lr.isna().all()
+    assert (grid.runs(method="wogm", lr=0.002).score == -1.0).all()
