@@ -35,7 +35,10 @@ the rest, and every result exists exactly once.  Runs go to local processes
 distributed scheduler (the workers need not share the file system).
 `OUT/results.csv` (one row per run: the swept fields, then the metrics)
 and `OUT/curves.csv` (learning curves by key) are rebuilt from the run
-files, and `OUT/PROVENANCE.json` names the command.  A malformed spec is
+files and are the committed record (`runs/` is a git-ignored cache): a run
+already in `results.csv` counts as finished and keeps its row, so rerunning a
+committed sweep, or killing that rerun, loses nothing.  `OUT/PROVENANCE.json`
+names the command.  A malformed spec is
 rejected before anything runs, naming the offending entry.
 """
 
@@ -495,13 +498,31 @@ def _run_file(out: Path, key: str) -> Path:
     return out / "runs" / f"{key}.json"
 
 
-def finished(out: Path, key: str) -> bool:
+def _has_run_file(out: Path, key: str) -> bool:
     """Whether the run's file exists and is a complete result."""
-    path = _run_file(out, key)
     try:
-        return "summary" in json.loads(path.read_text())
+        return "summary" in json.loads(_run_file(out, key).read_text())
     except (OSError, ValueError):
         return False
+
+
+def _tabled(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The rows already in OUT/results.csv and OUT/curves.csv (empty if none),
+    (pandas 3 reads floats back exactly, so rewriting them changes nothing)."""
+    frames = []
+    for name in ("results.csv", "curves.csv"):
+        try:
+            frames.append(pd.read_csv(out / name, dtype={"key": str}))
+        except (FileNotFoundError, pd.errors.EmptyDataError):
+            frames.append(pd.DataFrame(columns=["key"]))
+    return frames[0], frames[1]
+
+
+def finished_keys(out: Path, runs: list[Run]) -> set[str]:
+    """Keys of `runs` that are finished: a complete run file, or a row in
+    OUT/results.csv (the committed record, kept when `runs/` is absent)."""
+    tabled = set(_tabled(out)[0]["key"])
+    return {r.key for r in runs if r.key in tabled or _has_run_file(out, r.key)}
 
 
 def _executor(address: str, workers: int):
@@ -554,7 +575,8 @@ def run_sweep(
     (out / "runs").mkdir(parents=True, exist_ok=True)
     for stale in (out / "runs").glob(".*.tmp"):  # a driver killed mid-write
         stale.unlink(missing_ok=True)
-    todo = [r for r in runs if not finished(out, r.key)]
+    done = finished_keys(out, runs)
+    todo = [r for r in runs if r.key not in done]
     print(
         f"{spec.name}: {len(runs)} runs, {len(runs) - len(todo)} already done, "
         f"{len(todo)} to run on {executor} ({workers} workers)"
@@ -594,7 +616,7 @@ def run_sweep(
                 if not isinstance(err, BrokenProcessPool) or restarts >= max_restarts:
                     raise
                 restarts += 1
-                todo = [r for r in todo if not finished(out, r.key)]
+                todo = [r for r in todo if not _has_run_file(out, r.key)]
                 print(
                     f"a worker died ({err}); restarting the pool for {len(todo)} runs"
                 )
@@ -616,12 +638,19 @@ def run_sweep(
 
 
 def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
-    """Rebuild OUT/results.csv and OUT/curves.csv from the finished run files."""
+    """Rebuild OUT/results.csv and OUT/curves.csv, in plan order, from the
+    finished run files; a planned run with no file keeps its existing rows."""
     runs = plan(spec) if runs is None else runs
+    old_rows, old_curves = _tabled(spec.out)
+    old_rows = old_rows.set_index(old_rows["key"], drop=False)
     rows, curves = [], []
     columns = spec.swept_fields()
     for run in runs:
-        if not finished(spec.out, run.key):
+        if not _has_run_file(spec.out, run.key):
+            if run.key in old_rows.index:
+                rows.append(old_rows.loc[run.key].to_dict())
+                kept = old_curves[old_curves["key"] == run.key]
+                curves += kept.to_dict(orient="records")
             continue
         data = json.loads(_run_file(spec.out, run.key).read_text())
         point = {name: run.config.get(name, run.point.get(name)) for name in columns}
@@ -684,7 +713,7 @@ def _write_provenance(
             "sweep": spec.name,
             "command": provenance["command"],
             "runs": len(runs),
-            "runs_finished": sum(finished(spec.out, r.key) for r in runs),
+            "runs_finished": len(finished_keys(spec.out, runs)),
             "trainer": spec.trainer,
             "seeds": spec.seeds,
             "base": spec.base,
@@ -701,13 +730,9 @@ def _write_provenance(
 def load(out: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(results, curves) of a sweep folder."""
     out = Path(out)
-    results = pd.read_csv(out / "results.csv")
-    curves_path = out / "curves.csv"
-    try:
-        curves = pd.read_csv(curves_path)
-    except (FileNotFoundError, pd.errors.EmptyDataError):
-        curves = pd.DataFrame(columns=["key"])
-    return results, curves
+    if not (out / "results.csv").exists():
+        raise FileNotFoundError(f"{out}: no results.csv (run the sweep first)")
+    return _tabled(out)
 
 
 def main(argv: Iterable[str] | None = None) -> int:
@@ -749,7 +774,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     except SpecError as err:
         parser.error(f"{args.spec}: {err}")
     if args.dry_run:
-        todo = sum(not finished(spec.out, r.key) for r in runs)
+        todo = len(runs) - len(finished_keys(spec.out, runs))
         print(f"{spec.name}: {len(runs)} runs, {todo} to run, into {spec.out}")
         for run in runs[:20]:
             print(" ", run.key, run.point)
@@ -769,6 +794,7 @@ __all__ = [
     "Spec",
     "SpecError",
     "execute",
+    "finished_keys",
     "load",
     "main",
     "plan",

@@ -5,6 +5,7 @@ processes."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -224,6 +225,30 @@ def test_local_sweep_writes_each_run_once_and_resumes(tmp_path):
     )
 
 
+@pytest.mark.slow
+def test_the_tables_are_the_record_when_the_run_files_are_gone(tmp_path):
+    """A committed sweep has results.csv and curves.csv but no runs/ (a
+    git-ignored cache): rerunning it runs nothing and rewrites nothing, and
+    growing it runs only the new points and keeps every old row exactly."""
+    import shutil
+
+    spec = tiny_spec(tmp_path / "out")
+    run_sweep(spec, workers=2, progress=False)
+    tables = {n: (spec.out / n).read_bytes() for n in ("results.csv", "curves.csv")}
+    shutil.rmtree(spec.out / "runs")
+    again = run_sweep(spec, workers=2, progress=False)
+    assert len(again) == 4 and run_files(spec.out) == {}
+    assert {n: (spec.out / n).read_bytes() for n in tables} == tables
+    grown = tiny_spec(tmp_path / "out", seeds=[0, 1, 2])
+    table = run_sweep(grown, workers=2, progress=False)
+    assert len(run_files(grown.out)) == 2  # only seed 2 ran
+    assert sorted(table.key) == sorted(r.key for r in plan(grown))
+    before = pd.read_csv(io.BytesIO(tables["results.csv"]))
+    after = pd.read_csv(grown.out / "results.csv")
+    kept = after.set_index("key").loc[before.key].reset_index()
+    pd.testing.assert_frame_equal(kept[before.columns], before)
+
+
 def _start(spec_file: Path, workers: int) -> subprocess.Popen:
     return subprocess.Popen(
         [
@@ -405,14 +430,24 @@ def test_notebook_sweep_collects_the_recorded_values(tmp_path):
 @pytest.mark.slow
 def test_a_committed_grid_run_reproduces_exactly():
     """The committed robot-cell grid is remade by its command: rerunning one
-    of its runs from the stored config gives the stored summary."""
-    from gmrl_lite.sweep import execute
+    of its runs from its planned config gives the stored row and curve."""
+    from gmrl_lite.sweep import execute, load
 
-    runs = ROOT / "data" / "sweeps" / "robot_cell" / "runs"
-    stored = [json.loads(p.read_text()) for p in sorted(runs.glob("*.json"))]
-    wogm = [r for r in stored if r["config"]["method"] == "wogm"]
-    assert wogm, "the committed grid has no WOGM run"
-    run = min(wogm, key=lambda r: (r["config"]["body"], r["config"]["seed"]))
-    again = execute("robot-cell", run["config"])
-    assert again["summary"] == run["summary"]
-    assert again["curve"] == run["curve"]
+    spec = Spec.from_file(ROOT / "sweeps" / "robot_cell_grid.toml")
+    spec.out = ROOT / spec.out
+    results, curves = load(spec.out)
+    planned = {r.key: r for r in plan(spec)}
+    assert set(results.key) == set(planned), "results.csv does not match the spec"
+    wogm = results[(results.method == "wogm") & (results.body == "[10, 10]")]
+    row = wogm.sort_values("seed").iloc[0]
+    again = execute("robot-cell", planned[row.key].config)
+    for name, value in again["summary"].items():
+        stored = row[name]
+        assert (pd.isna(stored) and value is None) or stored == value, name
+    stored_curve = curves[curves.key == row.key].drop(columns="key")
+    fresh = pd.DataFrame(again["curve"])[stored_curve.columns]
+    pd.testing.assert_frame_equal(
+        fresh.reset_index(drop=True),
+        stored_curve.reset_index(drop=True),
+        check_dtype=False,
+    )
