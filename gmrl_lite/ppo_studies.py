@@ -3,8 +3,11 @@ under ``data/<study>/``, provenance, and the statistics (IQM, bootstrap CIs).
 
 Each finished run leaves ``data/<study>/runs/<env>__<method>__s<seed>.json``
 (its summary, a thinned learning curve and its evaluations; no pickle); a
-run whose file exists is skipped, so an interrupted study resumes where it
-stopped.  Full run folders (model, every iteration) go to ``runs/<study>/``,
+run whose file exists, or whose row is already in ``summary.csv`` (the
+committed record: a fresh clone may hold the tables only), is skipped and its
+rows are kept, so an interrupted study resumes where it stopped and nothing
+stored is lost.  One folder holds one budget: a study of another budget into
+it is refused, naming the folder to use instead.  Full run folders (model, every iteration) go to ``runs/<study>/``,
 which is not committed.  After every run the aggregates are rebuilt:
 
 * ``summary.csv``: one row per run (both metrics, wall time, final λ);
@@ -72,6 +75,10 @@ def git_commit() -> str | None:
         return None
 
 
+class StudyFolderError(ValueError):
+    """The results folder holds another budget's runs."""
+
+
 class Study:
     """A grid env × method × seed with one step budget per env."""
 
@@ -129,14 +136,47 @@ class Study:
         }
         return result
 
+    def _tabled(self, name: str) -> dict[tuple[str, str, int], list[dict[str, Any]]]:
+        """Rows of OUT/<name>.csv by (env_id, method, seed); {} if none."""
+        path = self.out / f"{name}.csv"
+        by: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
+        for r in read_csv(path) if path.exists() else []:
+            by.setdefault((r["env_id"], r["method"], r["seed"]), []).append(r)
+        return by
+
+    def stored_budgets(self) -> set[str]:
+        """The budgets of the runs already in OUT (run files and summary.csv)."""
+        found = {r.get("budget") for r in self.results()}
+        found |= {rows[0]["budget"] for rows in self._tabled("summary").values()}
+        return {str(b) for b in found if b is not None}
+
+    def done(self) -> set[tuple[str, str, int]]:
+        """Grid cells finished: a run file, or a row of summary.csv."""
+        tabled = self._tabled("summary")
+        return {g for g in self.grid() if self.result_path(*g).exists() or g in tabled}
+
+    def check_folder(self) -> None:
+        """StudyFolderError if OUT already holds runs of another budget."""
+        other = self.stored_budgets() - {self.budget}
+        if other:
+            raise StudyFolderError(
+                f"{self.out} holds the {sorted(other)} budget and this is "
+                f"{self.budget!r}: one folder holds one budget; pass "
+                f"--out {self.out}-{self.budget.replace('+', '-')} to keep both"
+            )
+
     def run(self, command: str, log=print) -> int:
         """Run every missing cell of the grid; rebuild the aggregates after each."""
+        self.check_folder()
         (self.out / "runs").mkdir(parents=True, exist_ok=True)
-        todo = [g for g in self.grid() if not self.result_path(*g).exists()]
+        done = self.done()
+        todo = [g for g in self.grid() if g not in done]
         log(
             f"study {self.name} ({self.budget}): {len(self.grid()) - len(todo)} of "
             f"{len(self.grid())} runs done, {len(todo)} to run",
         )
+        if not todo:  # nothing made: the stored provenance still names its maker
+            return 0
         self.write_provenance(command)
         for k, (env_id, method, seed) in enumerate(todo, 1):
             t0 = time.perf_counter()
@@ -150,7 +190,6 @@ class Study:
             )
             self.aggregate()
             self.write_provenance(command)
-        self.aggregate()
         return 0
 
     def results(self) -> list[dict[str, Any]]:
@@ -160,10 +199,25 @@ class Study:
         return out
 
     def aggregate(self) -> None:
+        """Rebuild the tables from the run files, keeping the stored rows of
+        every run that has no file (nothing stored is ever dropped)."""
         results = self.results()
-        if not results:
+        filed = {
+            (r["summary"]["env_id"], r["summary"]["method"], r["summary"]["seed"])
+            for r in results
+        }
+        kept = {
+            name: [
+                row
+                for run, rows in self._tabled(name).items()
+                if run not in filed
+                for row in rows
+            ]
+            for name in ("summary", "curves", "evals")
+        }
+        if not results and not kept["summary"]:
             return
-        rows = []
+        rows = list(kept["summary"])
         for r in results:
             s = r["summary"]
             rows.append(
@@ -182,7 +236,7 @@ class Study:
                 }
             )
         _write_csv(self.out / "summary.csv", rows)
-        curves = [
+        curves = kept["curves"] + [
             {
                 "env_id": r["summary"]["env_id"],
                 "method": r["summary"]["method"],
@@ -193,7 +247,7 @@ class Study:
             for c in r["curve"]
         ]
         _write_csv(self.out / "curves.csv", curves)
-        evals = [
+        evals = kept["evals"] + [
             {
                 "env_id": r["summary"]["env_id"],
                 "method": r["summary"]["method"],
@@ -218,7 +272,7 @@ class Study:
             "methods": list(self.methods),
             "seeds": list(self.seeds),
             "overrides": self.overrides,
-            "runs_done": len(list((self.out / "runs").glob("*.json"))),
+            "runs_done": len(self.done()),
             "runs_planned": len(self.grid()),
             "package_version": gmrl_lite.__version__,
             "git_commit": git_commit(),
@@ -367,9 +421,8 @@ def study_main(
         methods,
         seeds,
         steps,
-        args.budget
-        if not (args.seeds or args.steps or args.envs or args.methods)
-        else f"{args.budget}+custom",
+        # seeds, envs and methods pick cells; only --steps changes a run's budget
+        args.budget if not args.steps else f"{args.budget}+steps{args.steps}",
         overrides=b.get("overrides"),
         out=Path(args.out) if args.out else None,
         runs_dir=Path(args.runs_dir) if args.runs_dir else None,
@@ -377,6 +430,11 @@ def study_main(
     command = "python -m gmrl_lite study " + " ".join(
         [name, *(sys.argv[1:] if argv is None else argv)]
     )
+    try:
+        study.check_folder()
+    except StudyFolderError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     return study.run(command, log=lambda m: print(m, flush=True))
 
 

@@ -27,7 +27,7 @@ def test_cartpole_study_is_resumable_and_compact(tmp_path, capsys):
     } <= names
     prov = json.loads((out / "PROVENANCE.json").read_text())
     assert prov["command"].startswith("python -m gmrl_lite study cartpole")
-    assert prov["budget"] == "ci+custom" and prov["runs_done"] == 2
+    assert prov["budget"] == "ci" and prov["runs_done"] == 2
     assert prov["package_version"] and "date" in prov and "git_commit" in prov
     table = ppo_studies.read_csv(out / "table.csv")
     assert {r["method"] for r in table} == {"wogm", "am-wgm"}
@@ -39,6 +39,42 @@ def test_cartpole_study_is_resumable_and_compact(tmp_path, capsys):
     assert cartpole.main(argv) == 0  # resumes: nothing left to run
     assert "2 of 2 runs done, 0 to run" in capsys.readouterr().out
     assert (out / "runs" / "CartPole-v1__wogm__s1.json").read_text() == before
+
+
+def test_the_tables_are_the_record_and_one_folder_holds_one_budget(tmp_path, capsys):
+    """A fresh clone holds a study's tables without its run files: rerunning
+    runs nothing and keeps every row; growing it runs only the new seeds;
+    another budget into the same folder is refused and changes nothing."""
+    import shutil
+
+    out, runs = tmp_path / "data", tmp_path / "runs"
+    argv = ["--budget", "ci", "--out", str(out), "--runs-dir", str(runs)]
+    argv += ["--methods", "wogm"]
+    assert cartpole.main(argv) == 0
+    tables = {
+        n: ppo_studies.read_csv(out / f"{n}.csv")
+        for n in ("summary", "curves", "evals")
+    }
+    shutil.rmtree(out / "runs")
+    capsys.readouterr()
+    assert cartpole.main(argv) == 0
+    assert "1 of 1 runs done, 0 to run" in capsys.readouterr().out
+    assert {n: ppo_studies.read_csv(out / f"{n}.csv") for n in tables} == tables
+    assert json.loads((out / "PROVENANCE.json").read_text())["runs_done"] == 1
+    assert cartpole.main([*argv, "--seeds", "2"]) == 0
+    assert "1 of 2 runs done, 1 to run" in capsys.readouterr().out
+    summary = ppo_studies.read_csv(out / "summary.csv")
+    assert sorted(r["seed"] for r in summary) == [1, 2]
+    assert [r for r in summary if r["seed"] == 1] == tables["summary"]
+    curves = ppo_studies.read_csv(out / "curves.csv")
+    assert [r for r in curves if r["seed"] == 1] == tables["curves"]
+    stored = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    assert cartpole.main(["--budget", "full", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "holds the ['ci'] budget" in err and f"--out {out}-full" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == stored
+    assert cartpole.main([*argv, "--steps", "4096"]) == 2  # another budget per run
+    assert "holds the ['ci'] budget" in capsys.readouterr().err
 
 
 def test_study_rejects_bad_arguments(tmp_path, capsys):
