@@ -327,7 +327,12 @@ class Notebook:
         page = self.page
         slider = self.sliders(label).nth(index)
         slider.scroll_into_view_if_needed()
-        cell = page.locator(".jp-CodeCell").filter(has=slider)
+        # the slider's own cell (a filter on the cells would match every cell
+        # holding some λ slider when a notebook has several)
+        cell = slider.locator(
+            "xpath=ancestor::div[contains(concat(' ', normalize-space(@class), ' '),"
+            " ' jp-CodeCell ')][1]"
+        )
         images = cell.locator(".jp-OutputArea-output img")
         images.first.wait_for(timeout=REDRAW_TIMEOUT_MS)
         before = images.evaluate_all("els => els.map(e => e.src)")

@@ -22,6 +22,10 @@ def check(records: dict) -> None:
     # every study committed under data/ is listed with the command that made it
     studies = records["studies"]
     assert {s["study"] for s in studies} == {
-        p.parent.name for p in DATA.glob("*/PROVENANCE.json")
+        p.parent.relative_to(DATA).as_posix()
+        for p in [
+            *DATA.glob("*/PROVENANCE.json"),
+            *DATA.glob("sweeps/*/PROVENANCE.json"),
+        ]
     }
     assert all(s["command"].startswith("python -m gmrl_lite") for s in studies), studies
