@@ -7,8 +7,8 @@ run whose file exists, or whose row is already in ``summary.csv`` (the
 committed record: a fresh clone may hold the tables only), is skipped and its
 rows are kept, so an interrupted study resumes where it stopped and nothing
 stored is lost.  One folder holds one budget: a study of another budget into
-it is refused, naming the folder to use instead.  Full run folders (model, every iteration) go to ``runs/<study>/``,
-which is not committed.  After every run the aggregates are rebuilt:
+it is refused, naming the folder to use instead.  Full run folders (model,
+every iteration) go to ``runs/<study>/``, which is not committed.  After every run the aggregates are rebuilt:
 
 * ``summary.csv``: one row per run (both metrics, wall time, final λ);
 * ``curves.csv``: the thinned curves (global step, moving-average training
@@ -430,12 +430,11 @@ def study_main(
     command = "python -m gmrl_lite study " + " ".join(
         [name, *(sys.argv[1:] if argv is None else argv)]
     )
-    try:
-        study.check_folder()
+    try:  # run() checks the folder before it makes or writes anything
+        return study.run(command, log=lambda m: print(m, flush=True))
     except StudyFolderError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    return study.run(command, log=lambda m: print(m, flush=True))
 
 
 # -- the paper's numbers, comparisons, charts ---------------------------------------

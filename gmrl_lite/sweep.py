@@ -498,17 +498,22 @@ def _run_file(out: Path, key: str) -> Path:
     return out / "runs" / f"{key}.json"
 
 
-def _has_run_file(out: Path, key: str) -> bool:
-    """Whether the run's file exists and is a complete result."""
+def _read_run(out: Path, key: str) -> dict[str, Any] | None:
+    """The run's file if it exists and is a complete result, else None."""
     try:
-        return "summary" in json.loads(_run_file(out, key).read_text())
+        data = json.loads(_run_file(out, key).read_text())
     except (OSError, ValueError):
-        return False
+        return None
+    return data if "summary" in data else None
+
+
+def _has_run_file(out: Path, key: str) -> bool:
+    return _read_run(out, key) is not None
 
 
 def _tabled(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The rows already in OUT/results.csv and OUT/curves.csv (empty if none),
-    (pandas 3 reads floats back exactly, so rewriting them changes nothing)."""
+    """The rows already in OUT/results.csv and OUT/curves.csv (empty if none);
+    pandas 3 reads floats back exactly, so rewriting them changes nothing."""
     frames = []
     for name in ("results.csv", "curves.csv"):
         try:
@@ -643,16 +648,17 @@ def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
     runs = plan(spec) if runs is None else runs
     old_rows, old_curves = _tabled(spec.out)
     old_rows = old_rows.set_index(old_rows["key"], drop=False)
+    old_curves = {key: part for key, part in old_curves.groupby("key", sort=False)}
     rows, curves = [], []
     columns = spec.swept_fields()
     for run in runs:
-        if not _has_run_file(spec.out, run.key):
+        data = _read_run(spec.out, run.key)
+        if data is None:
             if run.key in old_rows.index:
                 rows.append(old_rows.loc[run.key].to_dict())
-                kept = old_curves[old_curves["key"] == run.key]
-                curves += kept.to_dict(orient="records")
+                if run.key in old_curves:
+                    curves += old_curves[run.key].to_dict(orient="records")
             continue
-        data = json.loads(_run_file(spec.out, run.key).read_text())
         point = {name: run.config.get(name, run.point.get(name)) for name in columns}
         if spec.trainer == "notebook":
             point = {name: run.config["parameters"].get(name) for name in columns}
