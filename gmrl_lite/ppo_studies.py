@@ -75,6 +75,13 @@ def git_commit() -> str | None:
         return None
 
 
+def _one_thread() -> None:
+    """Pool initializer: small networks run fastest on one thread per process."""
+    import torch
+
+    torch.set_num_threads(1)
+
+
 class StudyFolderError(ValueError):
     """The results folder holds another budget's runs."""
 
@@ -165,8 +172,12 @@ class Study:
                 f"--out {self.out}-{self.budget.replace('+', '-')} to keep both"
             )
 
-    def run(self, command: str, log=print) -> int:
-        """Run every missing cell of the grid; rebuild the aggregates after each."""
+    def run(self, command: str, log=print, workers: int = 1) -> int:
+        """Run every missing cell of the grid on WORKERS processes; after each
+        finished run, write its file and rebuild the aggregates (here, in the
+        parent: workers only compute)."""
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
         self.check_folder()
         (self.out / "runs").mkdir(parents=True, exist_ok=True)
         done = self.done()
@@ -178,19 +189,36 @@ class Study:
         if not todo:  # nothing made: the stored provenance still names its maker
             return 0
         self.write_provenance(command)
-        for k, (env_id, method, seed) in enumerate(todo, 1):
-            t0 = time.perf_counter()
-            result = self.run_one(env_id, method, seed)
-            _write_atomic(self.result_path(env_id, method, seed), json.dumps(result))
+        t0 = time.perf_counter()
+        for k, result in enumerate(self._results_of(todo, workers), 1):
             s = result["summary"]
+            cell = (s["env_id"], s["method"], s["seed"])
+            _write_atomic(self.result_path(*cell), json.dumps(result))
             log(
-                f"[{k}/{len(todo)}] {env_id} {method} seed {seed}: "
+                f"[{k}/{len(todo)}] {' '.join(map(str, cell))}: "
                 f"max avg {s['max_avg_return']}, final eval {s['final_eval_return']} "
-                f"({time.perf_counter() - t0:.0f} s)",
+                f"({s.get('train_seconds', 0):.0f} s; {time.perf_counter() - t0:.0f} s "
+                "since start)",
             )
             self.aggregate()
             self.write_provenance(command)
         return 0
+
+    def _results_of(self, todo: list[tuple[str, str, int]], workers: int):
+        """The results of TODO's cells as they finish (one process, or a pool)."""
+        if workers == 1:
+            yield from (self.run_one(*cell) for cell in todo)
+            return
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(
+            min(workers, len(todo)),
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_one_thread,
+        ) as pool:
+            futures = [pool.submit(self.run_one, *cell) for cell in todo]
+            yield from (f.result() for f in as_completed(futures))
 
     def results(self) -> list[dict[str, Any]]:
         out = []
@@ -377,6 +405,9 @@ def study_main(
     p.add_argument("--steps", type=int, default=None, help="steps per run (all envs)")
     p.add_argument("--envs", default=None, help="comma list of env ids")
     p.add_argument("--methods", default=None, help="comma list of methods")
+    p.add_argument(
+        "--workers", type=int, default=1, help="runs at once, one process each"
+    )
     p.add_argument("--out", default=None, help=f"results folder (default data/{name})")
     p.add_argument(
         "--runs-dir", default=None, help=f"run folders (default runs/{name})"
@@ -387,6 +418,9 @@ def study_main(
             f"error: --budget must be one of {list(budgets)}, got {args.budget!r}",
             file=sys.stderr,
         )
+        return 2
+    if args.workers < 1:
+        print(f"error: --workers must be >= 1, got {args.workers}", file=sys.stderr)
         return 2
     b = budgets[args.budget]
     envs = args.envs.split(",") if args.envs else list(b["envs"])
@@ -431,7 +465,9 @@ def study_main(
         [name, *(sys.argv[1:] if argv is None else argv)]
     )
     try:  # run() checks the folder before it makes or writes anything
-        return study.run(command, log=lambda m: print(m, flush=True))
+        return study.run(
+            command, log=lambda m: print(m, flush=True), workers=args.workers
+        )
     except StudyFolderError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

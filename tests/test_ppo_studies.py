@@ -77,6 +77,29 @@ def test_the_tables_are_the_record_and_one_folder_holds_one_budget(tmp_path, cap
     assert "holds the ['ci'] budget" in capsys.readouterr().err
 
 
+def test_a_study_on_two_workers_equals_one_on_one(tmp_path, capsys):
+    """Workers only compute: the files and tables match the one-process run
+    (wall times aside)."""
+    timing = {"train_seconds", "sps"}
+
+    def study(workers: int) -> tuple[list[dict], list[dict]]:
+        out = tmp_path / f"w{workers}"
+        argv = ["--budget", "ci", "--out", str(out), "--runs-dir", str(out / "r")]
+        assert cartpole.main([*argv, "--workers", str(workers)]) == 0
+        summary = [
+            {k: v for k, v in r.items() if k not in timing}
+            for r in ppo_studies.read_csv(out / "summary.csv")
+        ]
+        assert len(summary) == 3  # three methods, one seed
+        return summary, ppo_studies.read_csv(out / "curves.csv")
+
+    assert study(2) == study(1)
+    log = capsys.readouterr().out
+    assert log.count("[3/3] CartPole-v1") == 2  # each study logged its last run
+    assert cartpole.main(["--budget", "ci", "--workers", "0"]) == 2
+    assert "--workers must be >= 1, got 0" in capsys.readouterr().err
+
+
 def test_study_rejects_bad_arguments(tmp_path, capsys):
     assert cartpole.main(["--budget", "huge", "--out", str(tmp_path / "x")]) == 2
     assert "--budget must be one of" in capsys.readouterr().err
