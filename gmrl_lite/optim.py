@@ -6,7 +6,9 @@ buffers (one per dtype/device/step count), so a masked step over a whole
 network is a fixed handful of tensor operations instead of a Python loop
 over layers; the per-parameter entries of `optimizer.state` are views into
 those buffers, so `state_dict()` looks like torch's Adam plus `mask` and
-`momentum` entries.
+`momentum` entries.  A bucket of few large layers is not gathered: its
+gradients and weights are read where they are, and GMAdam's masked step runs
+in two fused passes per layer (`gmrl_lite.kernels`).
 """
 
 from __future__ import annotations
@@ -19,9 +21,10 @@ import torch
 from torch import Tensor
 from torch.optim import Optimizer
 
-from gmrl_lite import schedule
+from gmrl_lite import kernels, schedule
 from gmrl_lite.masks import (
     DECISIONS,
+    DIV_EPS,
     Segments,
     decision_matrix,
     heaviside_mask,
@@ -168,6 +171,10 @@ class _Bucket:
         self.exp_avg_views = (
             self.views(self.flat["exp_avg"]) if "exp_avg" in self.flat else None
         )
+        self.exp_avg_sq_views = (
+            self.views(self.flat["exp_avg_sq"]) if "exp_avg_sq" in self.flat else None
+        )
+        self.arrays: dict[str, list] | None = None  # numpy views, for the kernels
         self.effective_views = {
             key: self.views(self.flat[key])
             for key in ("mask", "momentum")
@@ -186,7 +193,8 @@ class _Bucket:
         not measured does not pay for it."""
         if self.lazy is not None:
             bias_correction1, lr, effective = self.lazy
-            magnitude = self.dir.abs()
+            # u · (1 − β₁ᵗ) = m / denom, from the buffers of the last step
+            magnitude = torch.div(self.flat["exp_avg"], self.denom, out=self.dir).abs_()
             sums = (
                 self.segments.dots(magnitude, effective)
                 if effective is not None
@@ -237,6 +245,16 @@ class _Bucket:
             "active_neurons": neurons,
             "neurons": self.rows_per_layer.to(sizes.dtype),
         }
+
+    def layer_arrays(self) -> dict[str, list]:
+        """Per layer, numpy views of the flat buffers the fused kernels use."""
+        if self.arrays is None:
+            named = {"d": self.d, "denom": self.denom, **self.flat}
+            self.arrays = {
+                key: [kernels.array(v) for v in self.views(flat)]
+                for key, flat in named.items()
+            }
+        return self.arrays
 
     def gather(self, tensors: list[Tensor], views: list[Tensor], out: Tensor) -> Tensor:
         """The tensors, flattened: copied into `out` (through its `views`), or
@@ -575,15 +593,26 @@ class GMAdam(_GMBase):
     def _step_bucket(self, group: dict, b: _Bucket) -> None:
         beta1, beta2 = group["betas"]
         lr = float(group["lr"])
-        method = group["method"]
-        g = b.gather([p.grad for p in b.params], b.g_views, b.g)
-        if group["maximize"]:
-            g = torch.neg(g, out=b.g)
-        need_w = method != "wogm" or group["weight_decay"]
-        w = b.gather(b.params, b.w_views, b.w) if need_w else None
-        if group["weight_decay"]:
-            g = torch.add(g, w, alpha=group["weight_decay"], out=b.g)
-        if group["placement"] == "grad":
+        method, placement = group["method"], group["placement"]
+        st = group["gm_state"]
+        # few large layers: read grads and weights where they are (no gather)
+        in_place = b.segments.loop and placement == "update"
+        grads = [p.grad for p in b.params]
+        if in_place:
+            g: Tensor | list[Tensor] = grads
+            if group["maximize"]:
+                g = torch._foreach_neg(g)
+            if group["weight_decay"]:
+                g = torch._foreach_add(g, b.params, alpha=group["weight_decay"])
+        else:
+            g = b.gather(grads, b.g_views, b.g)
+            if group["maximize"]:
+                g = torch.neg(g, out=b.g)
+            if group["weight_decay"]:
+                w = b.gather(b.params, b.w_views, b.w)
+                g = torch.add(g, w, alpha=group["weight_decay"], out=b.g)
+        if placement == "grad":
+            w = b.gather(b.params, b.w_views, b.w) if method != "wogm" else None
             effective = self._mask(group, b, g, w)
             if effective is not None:
                 g = torch.mul(g, effective, out=b.g)
@@ -591,11 +620,16 @@ class GMAdam(_GMBase):
 
         # Adam, written as torch.optim.Adam writes it (bit for bit at M = 1)
         b.step += 1
-        for st in b.states:
-            st["step"] = b.step
+        for state in b.states:
+            state["step"] = b.step
         exp_avg, exp_avg_sq = b.flat["exp_avg"], b.flat["exp_avg_sq"]
-        exp_avg.lerp_(g, 1 - beta1)
-        exp_avg_sq.mul_(beta2).addcmul_(g, g, value=1 - beta2)
+        if in_place:
+            torch._foreach_lerp_(b.exp_avg_views, g, 1 - beta1)
+            exp_avg_sq.mul_(beta2)
+            torch._foreach_addcmul_(b.exp_avg_sq_views, g, g, value=1 - beta2)
+        else:
+            exp_avg.lerp_(g, 1 - beta1)
+            exp_avg_sq.mul_(beta2).addcmul_(g, g, value=1 - beta2)
         bias_correction1 = 1 - beta1**b.step
         bias_correction2 = 1 - beta2**b.step
         step_size = lr / bias_correction1
@@ -604,27 +638,73 @@ class GMAdam(_GMBase):
                 b.flat["max_exp_avg_sq"], exp_avg_sq, out=b.flat["max_exp_avg_sq"]
             )
             exp_avg_sq = b.flat["max_exp_avg_sq"]
-        denom = (
-            torch.sqrt(exp_avg_sq, out=b.denom)
-            .div_(bias_correction2**0.5)
-            .add_(group["eps"])
+        torch.sqrt(exp_avg_sq, out=b.denom).div_(bias_correction2**0.5).add_(
+            group["eps"]
         )
-        direction = torch.div(exp_avg, denom, out=b.dir)  # u · (1 − β₁ᵗ)
+        if placement == "grad":
+            b.step_abs = b.segments.abs_sums(
+                torch.div(exp_avg, b.denom, out=b.dir)
+            ).mul_(step_size)
+            torch._foreach_addcdiv_(
+                b.params, b.exp_avg_views, b.denom_views, -step_size
+            )
+            return
 
-        numerator = b.exp_avg_views
-        if group["placement"] == "update":
-            effective = None
-            if method != "wogm":
-                fresh = method in MOMENTUM_METHODS or group["gm_state"]["mask_due"]
-                effective = self._mask(group, b, direction if fresh else None, w)
-            if effective is not None:
-                torch.mul(exp_avg, effective, out=b.work)
-                numerator = b.work_views
+        fresh = method in MOMENTUM_METHODS or st["mask_due"]
+        if method == "wogm" or (not fresh and not st["recomputations"]):
+            b.lazy = (bias_correction1, lr, None)  # no mask (yet): the Adam step
+            numerator = b.exp_avg_views
+        elif in_place and kernels.applies(b.params):
+            effective = self._fused_masked_step(group, b, fresh, -step_size)
             b.lazy = (bias_correction1, lr, effective)
+            return  # the kernels stepped the weights
         else:
-            b.step_abs = b.segments.abs_sums(direction).mul_(step_size)
+            direction = torch.div(exp_avg, b.denom, out=b.dir) if fresh else None
+            w = b.gather(b.params, b.w_views, b.w) if fresh else None
+            effective = self._mask(group, b, direction, w)
+            b.lazy = (bias_correction1, lr, effective)
+            torch.mul(exp_avg, effective, out=b.work)
+            numerator = b.work_views
         # W ← W − lr/(1 − β₁ᵗ) · (M_eff ∘ m) / (√v̂ + ε)  =  W − lr · M_eff ∘ u
         torch._foreach_addcdiv_(b.params, numerator, b.denom_views, -step_size)
+
+    def _fused_masked_step(
+        self, group: dict, b: _Bucket, fresh: bool, neg_step: float
+    ) -> Tensor:
+        """The masked step of each layer by the fused kernels (kernels.py):
+        recompute the mask (and M_ζ) if FRESH, else apply the held mask;
+        returns the effective mask."""
+        a = b.layer_arrays()
+        weights = [kernels.array(p) for p in b.params]
+        if not fresh:  # F-/U-WGM between recomputations
+            for i, w in enumerate(weights):
+                kernels.held_step(
+                    a["mask"][i], a["exp_avg"][i], a["denom"][i], w, neg_step
+                )
+            return b.flat["mask"]
+        momentum = a.get("momentum") if group["method"] in MOMENTUM_METHODS else None
+        threshold, lam = group["threshold"], float(group["lam"])
+        for i, (w, size) in enumerate(zip(weights, b.sizes, strict=True)):
+            d = a["d"][i]
+            total = kernels.decide(
+                a["exp_avg"][i], a["denom"][i], w, group["decision"], DIV_EPS, d
+            )
+            if threshold == "mean":
+                mu = total / size if size else 0.0
+            else:
+                mu = float(torch.quantile(torch.from_numpy(d), float(threshold) / 100))
+            kernels.masked_step(
+                d,
+                lam * mu,
+                a["mask"][i],
+                None if momentum is None else momentum[i],
+                1.0 - group["zeta"],
+                a["exp_avg"][i],
+                a["denom"][i],
+                w,
+                neg_step,
+            )
+        return b.flat["momentum"] if momentum is not None else b.flat["mask"]
 
 
 class GradientMonitor(_GMBase):

@@ -626,3 +626,72 @@ def test_layer_stats_match_measurements():
         assert stats[key].tolist() == pytest.approx([L[key] for L in layers]), key
     assert (stats["active_neurons"] <= stats["neurons"]).all()
     assert stats["active_mask"].min() < 1
+
+
+# -- few large layers: the fused kernels (kernels.py) ------------------------------
+
+LARGE = (64, 256, 64)  # layers of 16k weights: the fused, in-place path
+
+
+def _run_large(method, enabled, monkeypatch, steps=25, **kw):
+    from gmrl_lite import kernels
+
+    monkeypatch.setattr(kernels, "ENABLED", enabled)
+    calls = []
+    for name in ("masked_step", "held_step"):
+        real = getattr(kernels, name)
+        monkeypatch.setattr(
+            kernels, name, lambda *a, _r=real, _n=name: (calls.append(_n), _r(*a))[1]
+        )
+    net = mlp(sizes=LARGE)
+    opt = GMAdam(net.parameters(), lr=1e-3, method=method, **{**GM_ARGS, **kw})
+    train(
+        net,
+        opt,
+        batches(steps, dim=LARGE[0]),
+        rewards=[float(i % 5) for i in range(steps)],
+    )
+    return net, opt, calls
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(
+    "adam_kwargs",
+    [{}, dict(weight_decay=0.01), dict(amsgrad=True), dict(maximize=True)],
+)
+def test_large_layers_lambda_zero_is_adam_bit_for_bit(method, adam_kwargs, monkeypatch):
+    ref = mlp(sizes=LARGE)
+    train(
+        ref,
+        torch.optim.Adam(ref.parameters(), lr=1e-3, **adam_kwargs),
+        batches(25, dim=LARGE[0]),
+    )
+    net, _, calls = _run_large(method, True, monkeypatch, lam=0.0, **adam_kwargs)
+    assert same_params(ref, net)
+    assert bool(calls) == (method != "wogm")  # the kernels did the masked steps
+
+
+@pytest.mark.parametrize("method", [m for m in METHODS if m != "wogm"])
+@pytest.mark.parametrize("decision", ["u/w", "w/u", "u*w"])
+@pytest.mark.parametrize("threshold", ["mean", 30.0])
+def test_fused_kernels_match_the_eager_step(method, decision, threshold, monkeypatch):
+    kw = dict(lam=0.7, decision=decision, threshold=threshold)
+    fused, f_opt, calls = _run_large(method, True, monkeypatch, **kw)
+    eager, e_opt, none = _run_large(method, False, monkeypatch, **kw)
+    assert calls and not none
+    if method in ("f-wgm", "u-wgm"):  # recomputed at η = 3, 8, …; held between
+        assert "held_step" in calls and "masked_step" in calls
+    for p, q in zip(fused.parameters(), eager.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-7)
+        for key in ("mask", "momentum"):
+            if key in e_opt.state[q]:
+                torch.testing.assert_close(f_opt.state[p][key], e_opt.state[q][key])
+    f, e = f_opt.measurements(), e_opt.measurements()
+    assert f["lam"] == e["lam"]
+    if method == "am-wgm":
+        assert f["lam"] != 0.7  # λ adapted (here down to 0: M = 1)
+    else:
+        assert 0 < f["layers"][0]["active_mask"] < 1  # the mask did act
+    for a, b in zip(f["layers"], e["layers"], strict=True):
+        for k in ("update_abs_sum", "active_mask", "mean_momentum", "active_neurons"):
+            assert a[k] == pytest.approx(b[k], rel=1e-5)

@@ -69,10 +69,16 @@ def big_net() -> torch.nn.Module:
 NETWORKS = {"robot-cell": robot_cell_net, "ppo-2x96": ppo_net, "mlp-1M": big_net}
 
 
-def time_steps(opt: torch.optim.Optimizer, steps: int) -> float:
-    """Seconds per step, over `steps` steps."""
+def time_steps(
+    opt: torch.optim.Optimizer, steps: int, recompute: bool = False
+) -> float:
+    """Seconds per step, over `steps` steps; RECOMPUTE ends an iteration before
+    each step, so that F-/U-WGM (η_repeat = 1) recompute their mask at every
+    step: their worst case (in training they hold it between recomputations)."""
     t0 = time.perf_counter()
     for _ in range(steps):
+        if recompute:
+            opt.end_iteration()
         opt.step()
     return (time.perf_counter() - t0) / steps
 
@@ -96,12 +102,7 @@ def bench_network(name: str, repeats: int, budget: float) -> list[dict]:
     times: dict[str, list[float]] = {k: [] for k in opts}
     for _ in range(repeats):  # interleaved, so drifts of the machine hit all alike
         for key, opt in opts.items():
-            if key in (
-                "f-wgm",
-                "u-wgm",
-            ):  # a mask recomputation at every step: the worst case
-                opt.end_iteration()
-            times[key].append(time_steps(opt, steps))
+            times[key].append(time_steps(opt, steps, key in ("f-wgm", "u-wgm")))
     adam = statistics.median(times["adam"])
     rows = []
     for key in opts:
