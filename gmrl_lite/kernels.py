@@ -1,27 +1,35 @@
-"""Fused CPU kernels for GMAdam's masked step on large layers (numba).
+"""Fused CPU kernels for GMAdam's masked step (numba).
 
-An eager masked step reads and writes each layer's arrays once per tensor
-operation: D alone takes five, the mask, M_ζ and the masked update four more,
-on top of Adam's seven, and a layer of a million weights does not stay in
-cache between them.  These kernels do the GM part in two passes per layer:
+An eager masked step reads and writes its arrays once per tensor operation:
+D alone takes five, the mask, M_ζ and the masked update four more, on top of
+Adam's seven.  On small networks that is dispatch overhead; on a layer of a
+million weights, memory traffic, since the arrays do not stay in cache
+between operations.  These kernels do the GM part in few passes:
 
-1. `decide`: D = |u/W| (or |W/u|, |u∘W|) element by element, written out,
-   and its sum (for μ, the mean);
-2. `masked_step`: M = H(D − λμ), M_ζ ← lerp(M_ζ, M, 1 − ζ) (momentum
-   methods), and W ← W − lr · M_eff ∘ m̂/(√v̂ + ε);
-   `held_step` is that step with a held mask (F-/U-WGM between recomputations).
+Few large layers (`MIN_LAYER`), per layer, with the mean threshold:
 
-Adam's moments stay with torch, so at M = 1 the step is bit for bit
-``torch.optim.Adam``: the update is written as torch's ``addcdiv`` writes it,
-W + (−step·(M∘m))/denom, and the lerp as torch's (one fused multiply-add);
-both are tested.  u is carried as m/denom, u times the positive bias
+1. `layer_decide`: finish Adam's denominator (√v̂ → √v̂/√(1−β₂ᵗ) + ε, as
+   torch does it) and sum D = |u/W| (or |W/u|, |u∘W|);
+2. `layer_masked_step`: D again, M = H(D − λμ), M_ζ ← lerp(M_ζ, M, 1 − ζ)
+   (momentum methods), and W ← W − lr · M_eff ∘ u;
+   `layer_held_step`: the denominator and the step with a held mask (F-/U-WGM
+   between recomputations).
+
+Many small layers, over the bucket's flat buffers: `decide` writes D,
+`segment_mean` takes the per-layer mean (as torch's ``segment_reduce``),
+`masked_numerator` writes M, M_ζ and M_eff ∘ m; torch's ``addcdiv`` steps.
+These give exactly the eager numbers.
+
+Adam's moments and √v̂ stay with torch, so at M = 1 the step is bit for bit
+``torch.optim.Adam``: the denominator's division and addition, the update
+(W + (−step·(M∘m))/denom, as torch's ``addcdiv`` writes it) and the lerp (one
+fused multiply-add, as torch's) are written to round as torch rounds; the
+tests check it.  u is carried as m/denom, u times the positive bias
 correction 1 − β₁ᵗ, which the threshold does not see (SPEC §1).
 
-The kernels pay from layers of a few thousand weights (`MIN_LAYER`); numba
-is imported, and each kernel compiled (cached on disk), on first use, so
-small networks never load it.  Without numba, or for tensors that are not
-contiguous float32/float64 CPU tensors, GMAdam takes its eager path, which
-computes the same; ``ENABLED = False`` forces that path.
+numba is imported, and each kernel compiled (cached on disk), on first use.
+Without numba, or for tensors that are not contiguous float32/float64 CPU
+tensors, GMAdam takes its eager path; ``ENABLED = False`` forces that path.
 """
 
 from __future__ import annotations
@@ -35,22 +43,22 @@ from torch import Tensor
 ENABLED = True
 """Use the kernels where they apply (tests switch this off to compare)."""
 MIN_LAYER = 4096
-"""Mean layer size from which the fused kernels beat the eager ops."""
+"""Mean layer size from which the per-layer kernels are used."""
 DECISION_CODES = {"u/w": 0, "w/u": 1, "u*w": 2}
 _DTYPES = (torch.float32, torch.float64)
 _compiled: SimpleNamespace | None = None
 _missing = False
 
 
-def applies(tensors: list[Tensor]) -> bool:
-    """The kernels run on these layers: large enough, contiguous CPU tensors
-    of one dtype (float32 or float64), and numba importable."""
+def applies(tensors: list[Tensor], min_layer: int = 0) -> bool:
+    """The kernels run on these tensors: contiguous CPU tensors of one dtype
+    (float32 or float64), of mean size ≥ MIN_LAYER, and numba importable."""
     if not ENABLED or _missing or not tensors:
         return False
     dtype = tensors[0].dtype
     return (
         dtype in _DTYPES
-        and sum(t.numel() for t in tensors) >= MIN_LAYER * len(tensors)
+        and sum(t.numel() for t in tensors) >= min_layer * len(tensors)
         and all(
             t.device.type == "cpu" and t.dtype == dtype and t.is_contiguous()
             for t in tensors
@@ -64,6 +72,7 @@ def array(t: Tensor) -> np.ndarray:
     return t.detach().reshape(-1).numpy()
 
 
+# -- many small layers: over the flat buffers --------------------------------------
 def decide(
     m: np.ndarray,
     den: np.ndarray,
@@ -71,46 +80,111 @@ def decide(
     decision: str,
     eps: float,
     d: np.ndarray,
-) -> float:
-    """D of one layer into d (u = m/den, W = w); returns Σ D (in float64)."""
-    k = _kernels()
-    k.decide(m, den, w, d.dtype.type(eps), DECISION_CODES[decision], d)
-    return float(k.total(d))
+) -> None:
+    """d ← D, element by element (u = m/den, W = w)."""
+    _kernels().decide(m, den, w, d.dtype.type(eps), DECISION_CODES[decision], d)
 
 
-def masked_step(
+def segment_mean(d: np.ndarray, lengths: np.ndarray, out: np.ndarray) -> None:
+    """out ← the mean of each flat layer of d, computed as torch.segment_reduce
+    computes it (a sequential sum in d's precision, then a division): the same
+    bits, in a third of its time."""
+    _kernels().segment_mean(d, lengths, out)
+
+
+def masked_numerator(
     d: np.ndarray,
-    thr: float,
+    thr: np.ndarray,
+    lengths: np.ndarray,
     mask: np.ndarray,
     momentum: np.ndarray | None,
     weight: float,
     m: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """For flat layers of the given LENGTHS, one threshold each: mask ←
+    (d ≥ thr); momentum ← lerp(momentum, mask, weight) if given; work ←
+    M_eff ∘ m."""
+    f = d.dtype.type
+    _kernels().masked_numerator(
+        d, thr, lengths, mask, _or_empty(momentum, d), f(weight), f(1.0), m, work
+    )
+
+
+# -- few large layers: one layer, in place -----------------------------------------
+def layer_decide(
+    m: np.ndarray,
+    den: np.ndarray,
+    w: np.ndarray,
+    bias_correction2_sqrt: float,
+    adam_eps: float,
+    decision: str,
+    div_eps: float,
+) -> float:
+    """den ← den/√(1−β₂ᵗ) + ε (den holds √v on entry); returns Σ D (float64)."""
+    f = den.dtype.type
+    return float(
+        _kernels().layer_decide(
+            m,
+            den,
+            w,
+            f(bias_correction2_sqrt),
+            f(adam_eps),
+            DECISION_CODES[decision],
+            f(div_eps),
+        )
+    )
+
+
+def layer_masked_step(
+    m: np.ndarray,
     den: np.ndarray,
     p: np.ndarray,
+    mask: np.ndarray,
+    momentum: np.ndarray | None,
+    thr: float,
+    weight: float,
+    decision: str,
+    div_eps: float,
     neg_step: float,
 ) -> None:
-    """mask ← (d ≥ thr); momentum ← lerp(momentum, mask, weight) if given;
+    """mask ← (D ≥ thr); momentum ← lerp(momentum, mask, weight) if given;
     p ← p + neg_step · (M_eff ∘ m)/den, with M_eff = momentum, else mask."""
-    f = d.dtype.type
-    _kernels().masked_step(
-        d,
-        f(thr),
-        mask,
-        np.empty(0, d.dtype) if momentum is None else momentum,
-        f(weight),
-        f(1.0),
+    f = p.dtype.type
+    _kernels().layer_masked_step(
         m,
         den,
         p,
+        mask,
+        _or_empty(momentum, p),
+        f(thr),
+        f(weight),
+        f(1.0),
+        DECISION_CODES[decision],
+        f(div_eps),
         f(neg_step),
     )
 
 
-def held_step(
-    eff: np.ndarray, m: np.ndarray, den: np.ndarray, p: np.ndarray, neg_step: float
+def layer_held_step(
+    eff: np.ndarray,
+    m: np.ndarray,
+    den: np.ndarray,
+    p: np.ndarray,
+    bias_correction2_sqrt: float,
+    adam_eps: float,
+    neg_step: float,
 ) -> None:
-    """p ← p + neg_step · (eff ∘ m)/den."""
-    _kernels().held_step(eff, m, den, p, p.dtype.type(neg_step))
+    """den ← den/√(1−β₂ᵗ) + ε (den holds √v on entry); p ← p + neg_step ·
+    (eff ∘ m)/den."""
+    f = p.dtype.type
+    _kernels().layer_held_step(
+        eff, m, den, p, f(bias_correction2_sqrt), f(adam_eps), f(neg_step)
+    )
+
+
+def _or_empty(a: np.ndarray | None, like: np.ndarray) -> np.ndarray:
+    return np.empty(0, like.dtype) if a is None else a
 
 
 def _kernels() -> SimpleNamespace | None:
@@ -126,51 +200,142 @@ def _kernels() -> SimpleNamespace | None:
     return _compiled
 
 
-def _compile(numba) -> SimpleNamespace:  # noqa: ANN001 - the numba module
-    # error_model="numpy": IEEE division (no Python ZeroDivisionError check),
-    # which lets the loops vectorise
+def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
+    # error_model="numpy": IEEE division (no ZeroDivisionError check), which
+    # lets the loops vectorise; "contract" fuses the lerp's multiply-add, as
+    # torch's lerp does; "reassoc" lets a float64 sum vectorise.
     jit = numba.njit(cache=True, error_model="numpy", nogil=True)
+    fma = numba.njit(cache=True, error_model="numpy", nogil=True, fastmath={"contract"})
+    summing = numba.njit(
+        cache=True, error_model="numpy", nogil=True, fastmath={"reassoc"}
+    )
 
-    @numba.njit(cache=True, error_model="numpy", nogil=True, fastmath={"reassoc"})
-    def total(d):  # noqa: ANN001, ANN202
-        s = 0.0  # float64 accumulator; reassociation lets it vectorise
-        for i in range(d.shape[0]):
-            s += d[i]
-        return s
+    @jit
+    def d_of(m, den, w, code, eps):  # noqa: ANN001, ANN202
+        u = m / den
+        if code == 0:
+            return abs(u) / (abs(w) + eps)
+        if code == 1:
+            return abs(w) / (abs(u) + eps)
+        return abs(u * w)
+
+    @fma  # the flag must be on the function that multiplies and adds
+    def lerp(z, k, weight, one, small):  # noqa: ANN001, ANN202 - torch's lerp
+        return z + weight * (k - z) if small else k - (k - z) * (one - weight)
 
     @jit
     def decide(m, den, w, eps, code, d):  # noqa: ANN001, ANN202
-        if code == 0:  # |u/W|
-            for i in range(d.shape[0]):
-                d[i] = abs(m[i] / den[i]) / (abs(w[i]) + eps)
-        elif code == 1:  # |W/u|
-            for i in range(d.shape[0]):
-                d[i] = abs(w[i]) / (abs(m[i] / den[i]) + eps)
-        else:  # |u∘W|
-            for i in range(d.shape[0]):
-                d[i] = abs((m[i] / den[i]) * w[i])
-
-    # contract: the lerp as one fused multiply-add, as torch computes it
-    @numba.njit(cache=True, error_model="numpy", nogil=True, fastmath={"contract"})
-    def masked_step(d, thr, mask, momentum, weight, one, m, den, p, neg_step):  # noqa: ANN001, ANN202
-        zero = one - one
-        use_momentum = momentum.shape[0] > 0
-        small = weight < 0.5  # torch's lerp: exact at both ends
         for i in range(d.shape[0]):
-            k = one if d[i] >= thr else zero
-            mask[i] = k
-            if use_momentum:
-                z = momentum[i]
-                z = z + weight * (k - z) if small else k - (k - z) * (one - weight)
-                momentum[i] = z
-                k = z
-            p[i] = p[i] + (neg_step * (m[i] * k)) / den[i]
+            d[i] = d_of(m[i], den[i], w[i], code, eps)
 
     @jit
-    def held_step(eff, m, den, p, neg_step):  # noqa: ANN001, ANN202
+    def segment_mean(d, lengths, out):  # noqa: ANN001, ANN202
+        start = 0
+        for s in range(lengths.shape[0]):
+            acc = d.dtype.type(0.0)
+            for i in range(start, start + lengths[s]):
+                acc += d[i]
+            out[s] = acc / d.dtype.type(lengths[s])
+            start += lengths[s]
+
+    @fma
+    def mask_segment(d, t, mask, momentum, weight, one, m, work):  # noqa: ANN001, ANN202
+        # one loop per case, so that each vectorises (no branch inside)
+        zero = one - one
+        if momentum.shape[0] == 0:
+            for i in range(d.shape[0]):
+                k = one if d[i] >= t else zero
+                mask[i] = k
+                work[i] = m[i] * k
+        elif weight < 0.5:
+            for i in range(d.shape[0]):
+                k = one if d[i] >= t else zero
+                mask[i] = k
+                z = momentum[i] + weight * (k - momentum[i])
+                momentum[i] = z
+                work[i] = m[i] * z
+        else:
+            for i in range(d.shape[0]):
+                k = one if d[i] >= t else zero
+                mask[i] = k
+                z = k - (k - momentum[i]) * (one - weight)
+                momentum[i] = z
+                work[i] = m[i] * z
+
+    @jit
+    def masked_numerator(d, thr, lengths, mask, momentum, weight, one, m, work):  # noqa: ANN001, ANN202
+        start = 0
+        for s in range(lengths.shape[0]):
+            end = start + lengths[s]
+            mask_segment(
+                d[start:end],
+                thr[s],
+                mask[start:end],
+                momentum[start:end] if momentum.shape[0] else momentum,
+                weight,
+                one,
+                m[start:end],
+                work[start:end],
+            )
+            start = end
+
+    @summing
+    def layer_decide(m, den, w, bc2, adam_eps, code, div_eps):  # noqa: ANN001, ANN202
+        s = 0.0
+        for i in range(m.shape[0]):
+            q = den[i] / bc2 + adam_eps
+            den[i] = q
+            s += d_of(m[i], q, w[i], code, div_eps)
+        return s
+
+    @fma
+    def layer_masked_step(  # noqa: ANN202
+        m,
+        den,
+        p,
+        mask,
+        momentum,
+        thr,
+        weight,
+        one,
+        code,
+        div_eps,
+        neg_step,  # noqa: ANN001
+    ):
+        # one loop per case, so that each vectorises (no branch inside)
+        zero = one - one
+        if momentum.shape[0] == 0:
+            for i in range(m.shape[0]):
+                k = one if d_of(m[i], den[i], p[i], code, div_eps) >= thr else zero
+                mask[i] = k
+                p[i] = p[i] + (neg_step * (m[i] * k)) / den[i]
+        elif weight < 0.5:
+            for i in range(m.shape[0]):
+                k = one if d_of(m[i], den[i], p[i], code, div_eps) >= thr else zero
+                mask[i] = k
+                z = momentum[i] + weight * (k - momentum[i])
+                momentum[i] = z
+                p[i] = p[i] + (neg_step * (m[i] * z)) / den[i]
+        else:
+            for i in range(m.shape[0]):
+                k = one if d_of(m[i], den[i], p[i], code, div_eps) >= thr else zero
+                mask[i] = k
+                z = k - (k - momentum[i]) * (one - weight)
+                momentum[i] = z
+                p[i] = p[i] + (neg_step * (m[i] * z)) / den[i]
+
+    @jit
+    def layer_held_step(eff, m, den, p, bc2, adam_eps, neg_step):  # noqa: ANN001, ANN202
         for i in range(p.shape[0]):
-            p[i] = p[i] + (neg_step * (m[i] * eff[i])) / den[i]
+            q = den[i] / bc2 + adam_eps
+            den[i] = q
+            p[i] = p[i] + (neg_step * (m[i] * eff[i])) / q
 
     return SimpleNamespace(
-        total=total, decide=decide, masked_step=masked_step, held_step=held_step
+        decide=decide,
+        segment_mean=segment_mean,
+        masked_numerator=masked_numerator,
+        layer_decide=layer_decide,
+        layer_masked_step=layer_masked_step,
+        layer_held_step=layer_held_step,
     )

@@ -175,6 +175,7 @@ class _Bucket:
             self.views(self.flat["exp_avg_sq"]) if "exp_avg_sq" in self.flat else None
         )
         self.arrays: dict[str, list] | None = None  # numpy views, for the kernels
+        self.flat_np: dict[str, Any] | None = None
         self.effective_views = {
             key: self.views(self.flat[key])
             for key in ("mask", "momentum")
@@ -249,12 +250,21 @@ class _Bucket:
     def layer_arrays(self) -> dict[str, list]:
         """Per layer, numpy views of the flat buffers the fused kernels use."""
         if self.arrays is None:
-            named = {"d": self.d, "denom": self.denom, **self.flat}
             self.arrays = {
                 key: [kernels.array(v) for v in self.views(flat)]
-                for key, flat in named.items()
+                for key, flat in self._named().items()
             }
         return self.arrays
+
+    def flat_arrays(self) -> dict[str, Any]:
+        """Numpy views of the whole flat buffers, and the layer lengths."""
+        if self.flat_np is None:
+            self.flat_np = {k: kernels.array(v) for k, v in self._named().items()}
+            self.flat_np["lengths"] = self.segments.lengths.cpu().numpy()
+        return self.flat_np
+
+    def _named(self) -> dict[str, Tensor]:
+        return {"d": self.d, "denom": self.denom, "work": self.work, **self.flat}
 
     def gather(self, tensors: list[Tensor], views: list[Tensor], out: Tensor) -> Tensor:
         """The tensors, flattened: copied into `out` (through its `views`), or
@@ -638,9 +648,21 @@ class GMAdam(_GMBase):
                 b.flat["max_exp_avg_sq"], exp_avg_sq, out=b.flat["max_exp_avg_sq"]
             )
             exp_avg_sq = b.flat["max_exp_avg_sq"]
-        torch.sqrt(exp_avg_sq, out=b.denom).div_(bias_correction2**0.5).add_(
-            group["eps"]
-        )
+        torch.sqrt(exp_avg_sq, out=b.denom)  # √v̂ · √(1−β₂ᵗ); finished below
+        fresh = method in MOMENTUM_METHODS or st["mask_due"]
+        masked = method != "wogm" and (fresh or st["recomputations"])
+        if (
+            masked
+            and in_place
+            and group["threshold"] == "mean"
+            and kernels.applies(b.params, kernels.MIN_LAYER)
+        ):  # the kernels finish the denominator and step the weights
+            effective = self._layer_kernel_step(
+                group, b, fresh, bias_correction2**0.5, -step_size
+            )
+            b.lazy = (bias_correction1, lr, effective)
+            return
+        b.denom.div_(bias_correction2**0.5).add_(group["eps"])
         if placement == "grad":
             b.step_abs = b.segments.abs_sums(
                 torch.div(exp_avg, b.denom, out=b.dir)
@@ -649,15 +671,13 @@ class GMAdam(_GMBase):
                 b.params, b.exp_avg_views, b.denom_views, -step_size
             )
             return
-
-        fresh = method in MOMENTUM_METHODS or st["mask_due"]
-        if method == "wogm" or (not fresh and not st["recomputations"]):
+        if not masked:
             b.lazy = (bias_correction1, lr, None)  # no mask (yet): the Adam step
             numerator = b.exp_avg_views
-        elif in_place and kernels.applies(b.params):
-            effective = self._fused_masked_step(group, b, fresh, -step_size)
+        elif fresh and kernels.applies([b.work]):
+            effective = self._flat_kernel_mask(group, b)  # and b.work = M_eff ∘ m
             b.lazy = (bias_correction1, lr, effective)
-            return  # the kernels stepped the weights
+            numerator = b.work_views
         else:
             direction = torch.div(exp_avg, b.denom, out=b.dir) if fresh else None
             w = b.gather(b.params, b.w_views, b.w) if fresh else None
@@ -668,40 +688,82 @@ class GMAdam(_GMBase):
         # W ← W − lr/(1 − β₁ᵗ) · (M_eff ∘ m) / (√v̂ + ε)  =  W − lr · M_eff ∘ u
         torch._foreach_addcdiv_(b.params, numerator, b.denom_views, -step_size)
 
-    def _fused_masked_step(
-        self, group: dict, b: _Bucket, fresh: bool, neg_step: float
+    def _flat_kernel_mask(self, group: dict, b: _Bucket) -> Tensor:
+        """A fresh mask (and M_ζ) over the bucket's flat buffers, and b.work =
+        M_eff ∘ m, by two kernels: the numbers of `_mask` (μ is torch's)."""
+        a = b.flat_arrays()
+        w = b.gather(b.params, b.w_views, b.w)
+        kernels.decide(
+            a["exp_avg"],
+            a["denom"],
+            kernels.array(w),
+            group["decision"],
+            DIV_EPS,
+            a["d"],
+        )
+        if group["threshold"] == "mean" and not b.segments.loop:
+            mu = torch.empty(len(b.sizes), dtype=b.d.dtype)
+            kernels.segment_mean(a["d"], a["lengths"], kernels.array(mu))
+        else:  # one large layer's mean, or a percentile: torch's
+            mu = segment_threshold(b.d, b.segments, group["threshold"])
+        thr = mu.mul(group["lam"])
+        momentum = group["method"] in MOMENTUM_METHODS
+        kernels.masked_numerator(
+            a["d"],
+            kernels.array(thr),
+            a["lengths"],
+            a["mask"],
+            a["momentum"] if momentum else None,
+            1.0 - group["zeta"],
+            a["exp_avg"],
+            a["work"],
+        )
+        return b.flat["momentum"] if momentum else b.flat["mask"]
+
+    def _layer_kernel_step(
+        self,
+        group: dict,
+        b: _Bucket,
+        fresh: bool,
+        bias_correction2_sqrt: float,
+        neg_step: float,
     ) -> Tensor:
-        """The masked step of each layer by the fused kernels (kernels.py):
-        recompute the mask (and M_ζ) if FRESH, else apply the held mask;
-        returns the effective mask."""
+        """The masked step of each large layer by the kernels (kernels.py):
+        b.denom holds √v on entry and the finished denominator after.  If
+        FRESH, recompute the mask (and M_ζ) with the mean threshold; else
+        step with the held mask.  Returns the effective mask."""
         a = b.layer_arrays()
         weights = [kernels.array(p) for p in b.params]
+        eps, decision = group["eps"], group["decision"]
         if not fresh:  # F-/U-WGM between recomputations
             for i, w in enumerate(weights):
-                kernels.held_step(
-                    a["mask"][i], a["exp_avg"][i], a["denom"][i], w, neg_step
+                kernels.layer_held_step(
+                    a["mask"][i],
+                    a["exp_avg"][i],
+                    a["denom"][i],
+                    w,
+                    bias_correction2_sqrt,
+                    eps,
+                    neg_step,
                 )
             return b.flat["mask"]
         momentum = a.get("momentum") if group["method"] in MOMENTUM_METHODS else None
-        threshold, lam = group["threshold"], float(group["lam"])
+        lam = float(group["lam"])
         for i, (w, size) in enumerate(zip(weights, b.sizes, strict=True)):
-            d = a["d"][i]
-            total = kernels.decide(
-                a["exp_avg"][i], a["denom"][i], w, group["decision"], DIV_EPS, d
+            m, den = a["exp_avg"][i], a["denom"][i]
+            total = kernels.layer_decide(
+                m, den, w, bias_correction2_sqrt, eps, decision, DIV_EPS
             )
-            if threshold == "mean":
-                mu = total / size if size else 0.0
-            else:
-                mu = float(torch.quantile(torch.from_numpy(d), float(threshold) / 100))
-            kernels.masked_step(
-                d,
-                lam * mu,
+            kernels.layer_masked_step(
+                m,
+                den,
+                w,
                 a["mask"][i],
                 None if momentum is None else momentum[i],
+                lam * (total / size if size else 0.0),
                 1.0 - group["zeta"],
-                a["exp_avg"][i],
-                a["denom"][i],
-                w,
+                decision,
+                DIV_EPS,
                 neg_step,
             )
         return b.flat["momentum"] if momentum is not None else b.flat["mask"]

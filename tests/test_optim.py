@@ -638,7 +638,7 @@ def _run_large(method, enabled, monkeypatch, steps=25, **kw):
 
     monkeypatch.setattr(kernels, "ENABLED", enabled)
     calls = []
-    for name in ("masked_step", "held_step"):
+    for name in ("layer_masked_step", "layer_held_step", "masked_numerator"):
         real = getattr(kernels, name)
         monkeypatch.setattr(
             kernels, name, lambda *a, _r=real, _n=name: (calls.append(_n), _r(*a))[1]
@@ -679,8 +679,12 @@ def test_fused_kernels_match_the_eager_step(method, decision, threshold, monkeyp
     fused, f_opt, calls = _run_large(method, True, monkeypatch, **kw)
     eager, e_opt, none = _run_large(method, False, monkeypatch, **kw)
     assert calls and not none
-    if method in ("f-wgm", "u-wgm"):  # recomputed at η = 3, 8, …; held between
-        assert "held_step" in calls and "masked_step" in calls
+    if threshold != "mean":  # a percentile: D is written out, over the flat buffers
+        assert set(calls) == {"masked_numerator"}
+    elif method in ("f-wgm", "u-wgm"):  # recomputed at η = 3, 8, …; held between
+        assert set(calls) == {"layer_held_step", "layer_masked_step"}
+    else:
+        assert set(calls) == {"layer_masked_step"}
     for p, q in zip(fused.parameters(), eager.parameters(), strict=True):
         torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-7)
         for key in ("mask", "momentum"):
@@ -695,3 +699,42 @@ def test_fused_kernels_match_the_eager_step(method, decision, threshold, monkeyp
     for a, b in zip(f["layers"], e["layers"], strict=True):
         for k in ("update_abs_sum", "active_mask", "mean_momentum", "active_neurons"):
             assert a[k] == pytest.approx(b[k], rel=1e-5)
+
+
+@pytest.mark.parametrize("method", [m for m in METHODS if m != "wogm"])
+@pytest.mark.parametrize("decision", ["u/w", "w/u", "u*w"])
+@pytest.mark.parametrize("threshold", ["mean", 30.0])
+def test_small_layers_kernels_give_the_eager_numbers_exactly(
+    method, decision, threshold, monkeypatch
+):
+    """Many small layers: the kernels recompute the mask over the flat
+    buffers, with torch's μ; every number equals the eager ops'."""
+    from gmrl_lite import kernels
+
+    runs, calls = [], []
+    real = kernels.masked_numerator
+    monkeypatch.setattr(
+        kernels, "masked_numerator", lambda *a: (calls.append(1), real(*a))[1]
+    )
+    for enabled in (True, False):
+        monkeypatch.setattr(kernels, "ENABLED", enabled)
+        net = mlp()
+        opt = GMAdam(
+            net.parameters(),
+            lr=1e-2,
+            method=method,
+            lam=0.7,
+            decision=decision,
+            threshold=threshold,
+            **GM_ARGS,
+        )
+        train(net, opt, batches(30), rewards=[float(i % 5) for i in range(30)])
+        runs.append((net, opt))
+    (fused, f_opt), (eager, e_opt) = runs
+    assert calls  # the kernels ran (in the first run only)
+    assert same_params(fused, eager)
+    for p, q in zip(fused.parameters(), eager.parameters(), strict=True):
+        for key in ("mask", "momentum"):
+            if key in e_opt.state[q]:
+                assert torch.equal(f_opt.state[p][key], e_opt.state[q][key])
+    assert f_opt.measurements() == e_opt.measurements()
