@@ -1,5 +1,11 @@
 """Checks for notebooks/09_mujoco.ipynb."""
 
+from pathlib import Path
+
+from gmrl_lite.ppo_studies import read_csv
+
+DATA = Path(__file__).resolve().parents[2] / "data"
+
 PARAMETERS = {
     "STEPS": 512,
     "SEED": 1,
@@ -22,5 +28,9 @@ def check(records: dict) -> None:
     assert records["video_frame_shape"] == [240, 320, 3]
     assert records["video_not_blank"] is True
     assert records["explorer_renders"] == 1
-    assert records["study_runs"] >= 0
+    # every committed run of each study is in its table (none: no folder)
+    for key, name in (("study_runs", "mujoco"), ("study_runs_issue", "mujoco-issue")):
+        summary = DATA / name / "summary.csv"
+        expected = len(read_csv(summary)) if summary.exists() else 0
+        assert records[key] == expected, (key, records[key], expected)
     assert abs(records["paper_percent_change_idp_am"] - 10.3) < 0.05
