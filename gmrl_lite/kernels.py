@@ -202,8 +202,9 @@ def _kernels() -> SimpleNamespace | None:
 
 def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
     # error_model="numpy": IEEE division (no ZeroDivisionError check), which
-    # lets the loops vectorise; "contract" fuses the lerp's multiply-add, as
-    # torch's lerp does; "reassoc" lets a float64 sum vectorise.
+    # lets the loops vectorise; "contract" (on the function that multiplies
+    # and adds) fuses the lerp's multiply-add, as torch's lerp does; "reassoc"
+    # lets a float64 sum vectorise.  The lerp is torch's: exact at both ends.
     jit = numba.njit(cache=True, error_model="numpy", nogil=True)
     fma = numba.njit(cache=True, error_model="numpy", nogil=True, fastmath={"contract"})
     summing = numba.njit(
@@ -218,10 +219,6 @@ def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
         if code == 1:
             return abs(w) / (abs(u) + eps)
         return abs(u * w)
-
-    @fma  # the flag must be on the function that multiplies and adds
-    def lerp(z, k, weight, one, small):  # noqa: ANN001, ANN202 - torch's lerp
-        return z + weight * (k - z) if small else k - (k - z) * (one - weight)
 
     @jit
     def decide(m, den, w, eps, code, d):  # noqa: ANN001, ANN202
