@@ -608,6 +608,7 @@ class GMAdam(_GMBase):
         # few large layers: read grads and weights where they are (no gather)
         in_place = b.segments.loop and placement == "update"
         grads = [p.grad for p in b.params]
+        w = None  # the weights, flat, once gathered
         if in_place:
             g: Tensor | list[Tensor] = grads
             if group["maximize"]:
@@ -675,12 +676,14 @@ class GMAdam(_GMBase):
             b.lazy = (bias_correction1, lr, None)  # no mask (yet): the Adam step
             numerator = b.exp_avg_views
         elif fresh and kernels.applies([b.work]):
-            effective = self._flat_kernel_mask(group, b)  # and b.work = M_eff ∘ m
+            w = b.gather(b.params, b.w_views, b.w) if w is None else w
+            effective = self._flat_kernel_mask(group, b, w)  # and b.work = M_eff ∘ m
             b.lazy = (bias_correction1, lr, effective)
             numerator = b.work_views
         else:
             direction = torch.div(exp_avg, b.denom, out=b.dir) if fresh else None
-            w = b.gather(b.params, b.w_views, b.w) if fresh else None
+            if fresh and w is None:
+                w = b.gather(b.params, b.w_views, b.w)
             effective = self._mask(group, b, direction, w)
             b.lazy = (bias_correction1, lr, effective)
             torch.mul(exp_avg, effective, out=b.work)
@@ -688,11 +691,10 @@ class GMAdam(_GMBase):
         # W ← W − lr/(1 − β₁ᵗ) · (M_eff ∘ m) / (√v̂ + ε)  =  W − lr · M_eff ∘ u
         torch._foreach_addcdiv_(b.params, numerator, b.denom_views, -step_size)
 
-    def _flat_kernel_mask(self, group: dict, b: _Bucket) -> Tensor:
-        """A fresh mask (and M_ζ) over the bucket's flat buffers, and b.work =
-        M_eff ∘ m, by two kernels: the numbers of `_mask` (μ is torch's)."""
+    def _flat_kernel_mask(self, group: dict, b: _Bucket, w: Tensor) -> Tensor:
+        """A fresh mask (and M_ζ) over the bucket's flat buffers from the flat
+        weights W, and b.work = M_eff ∘ m, by the kernels: the numbers of `_mask`."""
         a = b.flat_arrays()
-        w = b.gather(b.params, b.w_views, b.w)
         kernels.decide(
             a["exp_avg"],
             a["denom"],

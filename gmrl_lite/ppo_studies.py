@@ -75,13 +75,6 @@ def git_commit() -> str | None:
         return None
 
 
-def _one_thread() -> None:
-    """Pool initializer: small networks run fastest on one thread per process."""
-    import torch
-
-    torch.set_num_threads(1)
-
-
 class StudyFolderError(ValueError):
     """The results folder holds another budget's runs."""
 
@@ -209,16 +202,15 @@ class Study:
         if workers == 1:
             yield from (self.run_one(*cell) for cell in todo)
             return
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from gmrl_lite.sweep import _executor  # the sweeps' local process pool
 
-        with ProcessPoolExecutor(
-            min(workers, len(todo)),
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_one_thread,
-        ) as pool:
-            futures = [pool.submit(self.run_one, *cell) for cell in todo]
-            yield from (f.result() for f in as_completed(futures))
+        # each run sets its own torch threads (ppo.Config.threads, 1)
+        submit, completed, close = _executor("local", min(workers, len(todo)))
+        try:
+            futures = [submit(self.run_one, *cell) for cell in todo]
+            yield from (f.result() for f in completed(futures))
+        finally:
+            close()
 
     def results(self) -> list[dict[str, Any]]:
         out = []
