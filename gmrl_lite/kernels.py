@@ -20,7 +20,11 @@ Many small layers, over the bucket's flat buffers: `decide` writes D,
 `masked_numerator` writes M, M_ζ and M_eff ∘ m; torch's ``addcdiv`` steps.
 These give exactly the eager numbers.
 
-Adam's moments and √v̂ stay with torch, so at M = 1 the step is bit for bit
+With λ > 0 and a fresh mask, `layer_fused_decide` also updates Adam's
+moments and denominator in the first pass (`FUSED_ADAM`); its √ rounds
+correctly (torch's float32 √ does not: 0.6% of 1M elements differ), so a
+step agrees with the eager one to rounding.  Otherwise Adam's moments and
+√v̂ stay with torch, so at M = 1 (λ = 0) the step is bit for bit
 ``torch.optim.Adam``: the denominator's division and addition, the update
 (W + (−step·(M∘m))/denom, as torch's ``addcdiv`` writes it) and the lerp (one
 fused multiply-add, as torch's) are written to round as torch rounds; the
@@ -44,6 +48,11 @@ ENABLED = True
 """Use the kernels where they apply (tests switch this off to compare)."""
 MIN_LAYER = 4096
 """Mean layer size from which the per-layer kernels are used."""
+FUSED_ADAM = True
+"""λ > 0 on large layers: Adam's moments and √v̂ in the kernel pass too
+(`layer_fused_decide`: about a third less memory traffic than torch's Adam).
+Its √ is correctly rounded and torch's is not, so the step agrees with the
+eager one to float rounding, not bit for bit; False keeps torch's moments."""
 DECISION_CODES = {"u/w": 0, "w/u": 1, "u*w": 2}
 _DTYPES = (torch.float32, torch.float64)
 _compiled: SimpleNamespace | None = None
@@ -128,6 +137,43 @@ def layer_decide(
             m,
             den,
             w,
+            f(bias_correction2_sqrt),
+            f(adam_eps),
+            DECISION_CODES[decision],
+            f(div_eps),
+        )
+    )
+
+
+def layer_fused_decide(
+    g: np.ndarray,
+    m: np.ndarray,
+    v: np.ndarray,
+    den: np.ndarray,
+    w: np.ndarray,
+    betas: tuple[float, float],
+    bias_correction2_sqrt: float,
+    adam_eps: float,
+    decision: str,
+    div_eps: float,
+) -> float:
+    """Adam's moments and denominator in one pass: m ← lerp(m, g, 1 − β₁),
+    v ← β₂v + (1 − β₂)g², den ← √v/√(1−β₂ᵗ) + ε; returns Σ D (float64).
+    √ is correctly rounded here (torch's is not), so the numbers agree with
+    torch's to rounding, not bit for bit: GMAdam uses it for λ > 0 only."""
+    f = den.dtype.type
+    beta1, beta2 = betas
+    return float(
+        _kernels().layer_fused_decide(
+            g,
+            m,
+            v,
+            den,
+            w,
+            f(1.0 - beta1),
+            f(beta2),
+            f(1.0 - beta2),
+            f(1.0),
             f(bias_correction2_sqrt),
             f(adam_eps),
             DECISION_CODES[decision],
@@ -286,6 +332,25 @@ def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
         return s
 
     @fma
+    def adam_moments(g, m, v, w1, b2, c2, one):  # noqa: ANN001, ANN202
+        # torch's lerp (exact at both ends) and β₂v + (1 − β₂)g²
+        d = g - m
+        m1 = m + w1 * d if w1 < 0.5 else g - d * (one - w1)
+        return m1, v * b2 + c2 * g * g
+
+    @summing
+    def layer_fused_decide(g, m, v, den, w, w1, b2, c2, one, bc2, adam_eps, code, eps):  # noqa: ANN001, ANN202, E501
+        s = 0.0
+        for i in range(m.shape[0]):
+            mi, vi = adam_moments(g[i], m[i], v[i], w1, b2, c2, one)
+            m[i] = mi
+            v[i] = vi
+            q = np.sqrt(vi) / bc2 + adam_eps
+            den[i] = q
+            s += d_of(mi, q, w[i], code, eps)
+        return s
+
+    @fma
     def layer_masked_step(  # noqa: ANN202
         m,
         den,
@@ -333,6 +398,7 @@ def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
         segment_mean=segment_mean,
         masked_numerator=masked_numerator,
         layer_decide=layer_decide,
+        layer_fused_decide=layer_fused_decide,
         layer_masked_step=layer_masked_step,
         layer_held_step=layer_held_step,
     )

@@ -8,7 +8,8 @@ over layers; the per-parameter entries of `optimizer.state` are views into
 those buffers, so `state_dict()` looks like torch's Adam plus `mask` and
 `momentum` entries.  A bucket of few large layers is not gathered: its
 gradients and weights are read where they are, and GMAdam's masked step runs
-in two fused passes per layer (`gmrl_lite.kernels`).
+in two fused passes per layer (`gmrl_lite.kernels`); with λ > 0 the first
+pass updates Adam's moments too.
 """
 
 from __future__ import annotations
@@ -520,7 +521,11 @@ class GMAdam(_GMBase):
     its moments keep moving it.
 
     The step is written exactly as ``torch.optim.Adam`` writes it, so with
-    λ = 0 (M = 1) and ``mask_init=1`` every method is bit for bit Adam.  D is
+    λ = 0 (M = 1) and ``mask_init=1`` every method is bit for bit Adam.  (On
+    few large layers with λ > 0, Adam's moments run inside the fused kernel,
+    whose √ rounds correctly where torch's does not: that step agrees with
+    the eager one to float rounding; ``kernels.FUSED_ADAM = False`` restores
+    torch's moments.)  D is
     computed from m_t/(√v̂_t + ε), which is u_t times the positive bias
     correction (1 − β₁ᵗ); the mean or a percentile threshold does not see a
     common positive factor, so the mask is that of the formula above.
@@ -629,12 +634,33 @@ class GMAdam(_GMBase):
                 g = torch.mul(g, effective, out=b.g)
             b.signal_abs = b.segments.abs_sums(g)
 
+        fresh = method in MOMENTUM_METHODS or st["mask_due"]
+        masked = method != "wogm" and (fresh or st["recomputations"])
+        layered = (  # few large layers, mean threshold: the per-layer kernels
+            masked
+            and in_place
+            and group["threshold"] == "mean"
+            and kernels.applies(b.params, kernels.MIN_LAYER)
+        )
+        # a fresh mask with λ > 0: Adam's moments too in one kernel pass, whose
+        # √ is correctly rounded (λ = 0 stays torch's Adam, bit for bit)
+        fused = (
+            layered
+            and fresh
+            and float(group["lam"]) > 0
+            and not group["amsgrad"]
+            and kernels.FUSED_ADAM
+            and kernels.applies(g)
+        )
+
         # Adam, written as torch.optim.Adam writes it (bit for bit at M = 1)
         b.step += 1
         for state in b.states:
             state["step"] = b.step
         exp_avg, exp_avg_sq = b.flat["exp_avg"], b.flat["exp_avg_sq"]
-        if in_place:
+        if fused:
+            pass  # m, v and the denominator: in layer_fused_decide
+        elif in_place:
             torch._foreach_lerp_(b.exp_avg_views, g, 1 - beta1)
             exp_avg_sq.mul_(beta2)
             torch._foreach_addcmul_(b.exp_avg_sq_views, g, g, value=1 - beta2)
@@ -649,17 +675,11 @@ class GMAdam(_GMBase):
                 b.flat["max_exp_avg_sq"], exp_avg_sq, out=b.flat["max_exp_avg_sq"]
             )
             exp_avg_sq = b.flat["max_exp_avg_sq"]
-        torch.sqrt(exp_avg_sq, out=b.denom)  # √v̂ · √(1−β₂ᵗ); finished below
-        fresh = method in MOMENTUM_METHODS or st["mask_due"]
-        masked = method != "wogm" and (fresh or st["recomputations"])
-        if (
-            masked
-            and in_place
-            and group["threshold"] == "mean"
-            and kernels.applies(b.params, kernels.MIN_LAYER)
-        ):  # the kernels finish the denominator and step the weights
+        if not fused:
+            torch.sqrt(exp_avg_sq, out=b.denom)  # √v̂ · √(1−β₂ᵗ); finished below
+        if layered:  # the kernels finish the denominator and step the weights
             effective = self._layer_kernel_step(
-                group, b, fresh, bias_correction2**0.5, -step_size
+                group, b, fresh, bias_correction2**0.5, -step_size, g if fused else None
             )
             b.lazy = (bias_correction1, lr, effective)
             return
@@ -729,11 +749,14 @@ class GMAdam(_GMBase):
         fresh: bool,
         bias_correction2_sqrt: float,
         neg_step: float,
+        grads: list[Tensor] | None = None,
     ) -> Tensor:
         """The masked step of each large layer by the kernels (kernels.py):
         b.denom holds √v on entry and the finished denominator after.  If
         FRESH, recompute the mask (and M_ζ) with the mean threshold; else
-        step with the held mask.  Returns the effective mask."""
+        step with the held mask.  With GRADS, Adam's moments are not yet
+        updated and b.denom holds nothing: `layer_fused_decide` does both.
+        Returns the effective mask."""
         a = b.layer_arrays()
         weights = [kernels.array(p) for p in b.params]
         eps, decision = group["eps"], group["decision"]
@@ -753,9 +776,23 @@ class GMAdam(_GMBase):
         lam = float(group["lam"])
         for i, (w, size) in enumerate(zip(weights, b.sizes, strict=True)):
             m, den = a["exp_avg"][i], a["denom"][i]
-            total = kernels.layer_decide(
-                m, den, w, bias_correction2_sqrt, eps, decision, DIV_EPS
-            )
+            if grads is None:
+                total = kernels.layer_decide(
+                    m, den, w, bias_correction2_sqrt, eps, decision, DIV_EPS
+                )
+            else:
+                total = kernels.layer_fused_decide(
+                    kernels.array(grads[i]),
+                    m,
+                    a["exp_avg_sq"][i],
+                    den,
+                    w,
+                    group["betas"],
+                    bias_correction2_sqrt,
+                    eps,
+                    decision,
+                    DIV_EPS,
+                )
             kernels.layer_masked_step(
                 m,
                 den,

@@ -638,7 +638,12 @@ def _run_large(method, enabled, monkeypatch, steps=25, **kw):
 
     monkeypatch.setattr(kernels, "ENABLED", enabled)
     calls = []
-    for name in ("layer_masked_step", "layer_held_step", "masked_numerator"):
+    for name in (
+        "layer_masked_step",
+        "layer_held_step",
+        "masked_numerator",
+        "layer_fused_decide",
+    ):
         real = getattr(kernels, name)
         monkeypatch.setattr(
             kernels, name, lambda *a, _r=real, _n=name: (calls.append(_n), _r(*a))[1]
@@ -669,12 +674,18 @@ def test_large_layers_lambda_zero_is_adam_bit_for_bit(method, adam_kwargs, monke
     net, _, calls = _run_large(method, True, monkeypatch, lam=0.0, **adam_kwargs)
     assert same_params(ref, net)
     assert bool(calls) == (method != "wogm")  # the kernels did the masked steps
+    assert "layer_fused_decide" not in calls  # λ = 0: torch's moments, torch's √
 
 
 @pytest.mark.parametrize("method", [m for m in METHODS if m != "wogm"])
 @pytest.mark.parametrize("decision", ["u/w", "w/u", "u*w"])
 @pytest.mark.parametrize("threshold", ["mean", 30.0])
 def test_fused_kernels_match_the_eager_step(method, decision, threshold, monkeypatch):
+    """With torch's moments (FUSED_ADAM off) the layer kernels follow the
+    eager path through 25 training steps."""
+    from gmrl_lite import kernels
+
+    monkeypatch.setattr(kernels, "FUSED_ADAM", False)
     kw = dict(lam=0.7, decision=decision, threshold=threshold)
     fused, f_opt, calls = _run_large(method, True, monkeypatch, **kw)
     eager, e_opt, none = _run_large(method, False, monkeypatch, **kw)
@@ -696,6 +707,71 @@ def test_fused_kernels_match_the_eager_step(method, decision, threshold, monkeyp
         assert f["lam"] != 0.7  # λ adapted (here down to 0: M = 1)
     else:
         assert 0 < f["layers"][0]["active_mask"] < 1  # the mask did act
+    for a, b in zip(f["layers"], e["layers"], strict=True):
+        for k in ("update_abs_sum", "active_mask", "mean_momentum", "active_neurons"):
+            assert a[k] == pytest.approx(b[k], rel=1e-5)
+
+
+@pytest.mark.parametrize("method", [m for m in METHODS if m != "wogm"])
+@pytest.mark.parametrize("decision", ["u/w", "w/u", "u*w"])
+@pytest.mark.parametrize(
+    "adam_kwargs", [{}, dict(weight_decay=0.01), dict(maximize=True)]
+)
+def test_fused_adam_moments_agree_with_the_eager_step(
+    method, decision, adam_kwargs, monkeypatch
+):
+    """λ > 0 on large layers: Adam's moments in the kernel.  Fed the same
+    gradients (no network between steps to amplify rounding), 25 steps agree
+    with the eager path to rounding: m exactly (without weight decay), v, W
+    and λ to float32 rounding, masks and M_ζ exactly; the measurements agree."""
+    from gmrl_lite import kernels
+
+    calls = []
+    real = kernels.layer_fused_decide
+    monkeypatch.setattr(
+        kernels, "layer_fused_decide", lambda *a: (calls.append(1), real(*a))[1]
+    )
+    gen = torch.Generator().manual_seed(0)
+    shapes = [(256, 64), (256,), (64, 256), (64,)]  # mean size 8272 ≥ MIN_LAYER
+    init = [torch.randn(s, generator=gen) * 0.1 for s in shapes]
+    grads = [[torch.randn(s, generator=gen) * 1e-2 for s in shapes] for _ in range(25)]
+    runs = []
+    for enabled in (True, False):
+        monkeypatch.setattr(kernels, "ENABLED", enabled)
+        params = [torch.nn.Parameter(t.clone()) for t in init]
+        opt = GMAdam(
+            params,
+            lr=1e-3,
+            method=method,
+            lam=0.7,
+            zeta=0.9,
+            decision=decision,
+            eta_start=0,
+            eta_repeat=3,
+            **adam_kwargs,
+        )
+        for k, step_grads in enumerate(grads):
+            for p, g in zip(params, step_grads, strict=True):
+                p.grad = g.clone()
+            opt.step()
+            opt.end_iteration(float(k % 5))
+        runs.append((params, opt))
+    (fused, f_opt), (eager, e_opt) = runs
+    assert calls  # the fused pass ran (in the first run only)
+    for p, q in zip(fused, eager, strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-8)
+        a, b = f_opt.state[p], e_opt.state[q]
+        if "weight_decay" in adam_kwargs:  # g + wd·W: W agrees to rounding
+            torch.testing.assert_close(a["exp_avg"], b["exp_avg"], rtol=1e-5, atol=0)
+        else:  # the kernel's lerp rounds as torch's
+            assert torch.equal(a["exp_avg"], b["exp_avg"])
+        torch.testing.assert_close(a["exp_avg_sq"], b["exp_avg_sq"], rtol=1e-6, atol=0)
+        for key in ("mask", "momentum"):
+            if key in b:
+                assert torch.equal(a[key], b[key])
+    f, e = f_opt.measurements(), e_opt.measurements()
+    assert f["lam"] == pytest.approx(e["lam"], rel=1e-6)
+    assert 0 < e["layers"][0]["active_mask"] < 1  # the mask did act
     for a, b in zip(f["layers"], e["layers"], strict=True):
         for k in ("update_abs_sum", "active_mask", "mean_momentum", "active_neurons"):
             assert a[k] == pytest.approx(b[k], rel=1e-5)
