@@ -9,6 +9,7 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.logger import Logger  # noqa: E402
 from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
 
 from gmrl_lite import GMAdam  # noqa: E402
@@ -18,7 +19,9 @@ SMALL = dict(n_steps=32, batch_size=32, n_epochs=2, seed=0, device="cpu")
 
 
 def _ppo(env, **kw):
-    return PPO("MlpPolicy", env, **{**SMALL, **kw})
+    model = PPO("MlpPolicy", env, **{**SMALL, **kw})
+    model.set_logger(Logger(None, []))  # SB3's default logger makes a /tmp folder
+    return model
 
 
 def test_gmadam_is_the_optimizer_and_am_wgm_adapts():

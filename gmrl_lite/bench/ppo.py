@@ -79,6 +79,7 @@ def run_sb3(cfg: ppo.Config, eval_episodes: int = 10) -> dict[str, Any]:
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
 
     env = make_vec_env(cfg.env_id, n_envs=cfg.num_envs, seed=cfg.seed)
@@ -92,6 +93,7 @@ def run_sb3(cfg: ppo.Config, eval_episodes: int = 10) -> dict[str, Any]:
             gamma=cfg.gamma,
         )
     model = PPO("MlpPolicy", env, seed=cfg.seed, device="cpu", **sb3_kwargs(cfg))
+    model.set_logger(Logger(None, []))  # no output: SB3 would make a /tmp folder
     start = time.perf_counter()
     model.learn(cfg.total_timesteps)
     wall = time.perf_counter() - start
