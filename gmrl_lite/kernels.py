@@ -17,7 +17,8 @@ Few large layers (`MIN_LAYER`), per layer, with the mean threshold:
 
 Many small layers, over the bucket's flat buffers: `decide` writes D,
 `segment_mean` takes the per-layer mean (as torch's ``segment_reduce``),
-`masked_numerator` writes M, M_ζ and M_eff ∘ m; torch's ``addcdiv`` steps.
+`masked_numerator` writes M, M_ζ and M_eff ∘ m (`flat_mask`: all three in
+one call); torch's ``addcdiv`` steps.
 These give exactly the eager numbers.
 
 With λ > 0 and a fresh mask, `layer_fused_decide` also updates Adam's
@@ -117,6 +118,43 @@ def masked_numerator(
     f = d.dtype.type
     _kernels().masked_numerator(
         d, thr, lengths, mask, _or_empty(momentum, d), f(weight), f(1.0), m, work
+    )
+
+
+def flat_mask(
+    m: np.ndarray,
+    den: np.ndarray,
+    w: np.ndarray,
+    decision: str,
+    eps: float,
+    lengths: np.ndarray,
+    lam: float,
+    mask: np.ndarray,
+    momentum: np.ndarray | None,
+    weight: float,
+    work: np.ndarray,
+    d: np.ndarray,
+    mu: np.ndarray,
+) -> None:
+    """`decide`, `segment_mean`, the thresholds λμ (as torch's ``mu.mul(λ)``,
+    in mu) and `masked_numerator` in one call: on a small network the calls,
+    not the arithmetic, are what a step costs."""
+    f = d.dtype.type
+    _kernels().flat_mask(
+        m,
+        den,
+        w,
+        DECISION_CODES[decision],
+        f(eps),
+        lengths,
+        f(lam),
+        mask,
+        _or_empty(momentum, d),
+        f(weight),
+        f(1.0),
+        work,
+        d,
+        mu,
     )
 
 
@@ -322,6 +360,16 @@ def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
             )
             start = end
 
+    @jit
+    def flat_mask(
+        m, den, w, code, eps, lengths, lam, mask, momentum, weight, one, work, d, mu
+    ):  # noqa: ANN001, ANN202, E501
+        decide(m, den, w, eps, code, d)
+        segment_mean(d, lengths, mu)
+        for s in range(mu.shape[0]):
+            mu[s] = mu[s] * lam  # the threshold λμ of each layer
+        masked_numerator(d, mu, lengths, mask, momentum, weight, one, m, work)
+
     @summing
     def layer_decide(m, den, w, bc2, adam_eps, code, div_eps):  # noqa: ANN001, ANN202
         s = 0.0
@@ -397,6 +445,7 @@ def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
         decide=decide,
         segment_mean=segment_mean,
         masked_numerator=masked_numerator,
+        flat_mask=flat_mask,
         layer_decide=layer_decide,
         layer_fused_decide=layer_fused_decide,
         layer_masked_step=layer_masked_step,

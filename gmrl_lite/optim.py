@@ -261,6 +261,9 @@ class _Bucket:
         """Numpy views of the whole flat buffers, and the layer lengths."""
         if self.flat_np is None:
             self.flat_np = {k: kernels.array(v) for k, v in self._named().items()}
+            self.flat_np["w"] = kernels.array(self.w)
+            self.mu = torch.empty(len(self.sizes), dtype=self.d.dtype)  # λμ per layer
+            self.flat_np["mu"] = kernels.array(self.mu)
             self.flat_np["lengths"] = self.segments.lengths.cpu().numpy()
         return self.flat_np
 
@@ -715,21 +718,30 @@ class GMAdam(_GMBase):
         """A fresh mask (and M_ζ) over the bucket's flat buffers from the flat
         weights W, and b.work = M_eff ∘ m, by the kernels: the numbers of `_mask`."""
         a = b.flat_arrays()
-        kernels.decide(
-            a["exp_avg"],
-            a["denom"],
-            kernels.array(w),
-            group["decision"],
-            DIV_EPS,
-            a["d"],
-        )
-        if group["threshold"] == "mean" and not b.segments.loop:
-            mu = torch.empty(len(b.sizes), dtype=b.d.dtype)
-            kernels.segment_mean(a["d"], a["lengths"], kernels.array(mu))
-        else:  # one large layer's mean, or a percentile: torch's
-            mu = segment_threshold(b.d, b.segments, group["threshold"])
-        thr = mu.mul(group["lam"])
         momentum = group["method"] in MOMENTUM_METHODS
+        w_np = a["w"] if w is b.w else kernels.array(w)
+        if group["threshold"] == "mean" and not b.segments.loop:
+            kernels.flat_mask(
+                a["exp_avg"],
+                a["denom"],
+                w_np,
+                group["decision"],
+                DIV_EPS,
+                a["lengths"],
+                float(group["lam"]),
+                a["mask"],
+                a["momentum"] if momentum else None,
+                1.0 - group["zeta"],
+                a["work"],
+                a["d"],
+                a["mu"],
+            )
+            return b.flat["momentum"] if momentum else b.flat["mask"]
+        kernels.decide(
+            a["exp_avg"], a["denom"], w_np, group["decision"], DIV_EPS, a["d"]
+        )
+        # one large layer's mean, or a percentile: torch's
+        thr = segment_threshold(b.d, b.segments, group["threshold"]).mul(group["lam"])
         kernels.masked_numerator(
             a["d"],
             kernels.array(thr),

@@ -788,10 +788,13 @@ def test_small_layers_kernels_give_the_eager_numbers_exactly(
     from gmrl_lite import kernels
 
     runs, calls = [], []
-    real = kernels.masked_numerator
-    monkeypatch.setattr(
-        kernels, "masked_numerator", lambda *a: (calls.append(1), real(*a))[1]
-    )
+    for name in ("masked_numerator", "flat_mask"):  # percentile; mean (one call)
+        real = getattr(kernels, name)
+        monkeypatch.setattr(
+            kernels,
+            name,
+            lambda *a, real=real, name=name: (calls.append(name), real(*a))[1],
+        )
     for enabled in (True, False):
         monkeypatch.setattr(kernels, "ENABLED", enabled)
         net = mlp()
@@ -807,7 +810,8 @@ def test_small_layers_kernels_give_the_eager_numbers_exactly(
         train(net, opt, batches(30), rewards=[float(i % 5) for i in range(30)])
         runs.append((net, opt))
     (fused, f_opt), (eager, e_opt) = runs
-    assert calls  # the kernels ran (in the first run only)
+    # the kernels ran (in the first run only): one call per step with the mean
+    assert set(calls) == {"flat_mask" if threshold == "mean" else "masked_numerator"}
     assert same_params(fused, eager)
     for p, q in zip(fused.parameters(), eager.parameters(), strict=True):
         for key in ("mask", "momentum"):
