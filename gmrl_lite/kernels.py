@@ -386,6 +386,11 @@ def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
         m1 = m + w1 * d if w1 < 0.5 else g - d * (one - w1)
         return m1, v * b2 + c2 * g * g
 
+    @jit
+    def adam_denominator(v, bc2, adam_eps):  # noqa: ANN001, ANN202
+        # its own function: the caller's "reassoc" (for its sum) stays off it
+        return np.sqrt(v) / bc2 + adam_eps
+
     @summing
     def layer_fused_decide(g, m, v, den, w, w1, b2, c2, one, bc2, adam_eps, code, eps):  # noqa: ANN001, ANN202, E501
         s = 0.0
@@ -393,7 +398,7 @@ def _compile(numba) -> SimpleNamespace:  # noqa: ANN001, C901 - the numba module
             mi, vi = adam_moments(g[i], m[i], v[i], w1, b2, c2, one)
             m[i] = mi
             v[i] = vi
-            q = np.sqrt(vi) / bc2 + adam_eps
+            q = adam_denominator(vi, bc2, adam_eps)
             den[i] = q
             s += d_of(mi, q, w[i], code, eps)
         return s
