@@ -153,6 +153,31 @@ def test_am_wgm_gets_each_iterations_mean_reward():
     assert [row["lam"] for row in trainer.metrics] == pytest.approx([0.5, 0.4])
 
 
+def _learning(metrics):
+    """The training record without its clock."""
+    return [{k: v for k, v in r.items() if k not in ("sps", "time")} for r in metrics]
+
+
+@pytest.mark.parametrize("eta_start, same", [(4, True), (1, False)])
+def test_am_wgm_is_m_wgm_until_its_lambda_first_moves(eta_start, same):
+    """A run shorter than η_start iterations: AM-WGM is M-WGM bit for bit
+    (why the issue study runs Ant and Humanoid at 200k steps without it)."""
+    gm = dict(lam=0.5, zeta=0.9, alpha=0.1, eta_start=eta_start, eta_repeat=1)
+    runs = {}
+    for method in ("m-wgm", "am-wgm"):
+        trainer = ppo.Trainer(tiny(method=method, total_timesteps=48, **gm))
+        trainer.train()
+        runs[method] = (trainer, _learning(trainer.metrics))
+    (m, m_rows), (am, am_rows) = runs["m-wgm"], runs["am-wgm"]
+    assert len(m_rows) == 3  # three iterations: with η_start 1, λ moves before the last
+    assert (m_rows == am_rows) is same
+    weights_equal = all(
+        torch.equal(a, b)
+        for a, b in zip(m.agent.parameters(), am.agent.parameters(), strict=True)
+    )
+    assert weights_equal is same
+
+
 # -- GM wiring -------------------------------------------------------------------------
 def test_global_clipping_only_for_wogm_by_default():
     assert tiny(method="wogm").uses_global_clip
