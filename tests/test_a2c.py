@@ -300,3 +300,29 @@ def test_cli_trains(tmp_path):
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["train"]["episodes"] == 6
     assert (out / "summary.json").exists()
+
+
+# -- bench -------------------------------------------------------------------------
+def test_bench_a2c_prints_every_method_and_the_worst_ratio_last(capsys):
+    from gmrl_lite.bench import a2c as bench
+    from gmrl_lite.optim import METHODS
+
+    args = ["--updates", "1", "--repeats", "2", "--episodes", "2", "--num-envs", "2"]
+    assert bench.main(args) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    rows = {
+        line.split()[0]: line.split() for line in lines if line.split()[0] in METHODS
+    }
+    assert list(rows) == list(METHODS)
+    assert rows["wogm"][2:] == ["1.000", "1.000"]  # WOGM against itself
+    worst = max(float(rows[m][3]) for m in METHODS if m != "wogm")
+    assert lines[-2].startswith("a2c_full_run_seconds=")
+    assert lines[-1] == f"a2c_gm_overhead_max={worst:.3f}"
+
+
+def test_bench_a2c_rejects_bad_arguments():
+    from gmrl_lite.bench import a2c as bench
+
+    with pytest.raises(SystemExit) as exit_:
+        bench.main(["--repeats", "0"])
+    assert exit_.value.code == 2

@@ -2,9 +2,11 @@
 
 (1) Per method, from the same networks: the time of a rollout (n steps of
 every cell) and of an update (both robots' A2C steps) replayed on one
-recorded rollout, interleaved and repeated in one process (one torch
-thread); the ratios to WOGM isolate what gradient monitoring costs.  (2) One full training run
-(default 5000 episodes, WOGM) is timed end to end.  The last line is
+recorded rollout.  Short chunks of each method alternate, in a rotating
+order, for many rounds in one process (one torch thread), so a shared
+machine's drifts hit every method alike; the medians' ratios to WOGM isolate
+what gradient monitoring costs.  (2) One full training run (default 5000
+episodes, WOGM) is timed end to end.  The last line is
 `a2c_gm_overhead_max=<worst GM/WOGM ratio of rollout + update>`.
 """
 
@@ -20,18 +22,23 @@ from gmrl_lite.a2c import A2CConfig, Trainer, train
 from gmrl_lite.optim import METHODS
 
 
-def time_updates(method: str, updates: int, num_envs: int) -> tuple[float, float]:
-    """(seconds per rollout, seconds per update) of one method: every method
-    starts from the same networks and replays the same recorded rollout, so
-    the update's cost differs only by the gradient monitoring."""
+def replaying_trainer(method: str, num_envs: int) -> tuple[Trainer, dict]:
+    """A trainer of METHOD and the rollout it replays: every method starts
+    from the same networks and replays the same recorded rollout, so the
+    update's cost differs only by the gradient monitoring."""
     trainer = Trainer(
         A2CConfig(
             method=method, num_envs=num_envs, episodes=10**9, eta_start=0, eta_repeat=1
         )
     )
     batch = trainer.rollout()
-    for _ in range(10):  # warm up: buckets, caches
+    for _ in range(10):  # warm up: buckets, caches, compiled kernels
         trainer.update(batch)
+    return trainer, batch
+
+
+def time_chunk(trainer: Trainer, batch: dict, updates: int) -> tuple[float, float]:
+    """(seconds per rollout, seconds per update) over UPDATES of each."""
     t0 = time.perf_counter()
     for _ in range(updates):
         trainer.rollout()
@@ -47,10 +54,13 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m gmrl_lite bench a2c", description=__doc__.split("\n")[0]
     )
     parser.add_argument(
-        "--updates", type=int, default=200, help="updates per timing (default 200)"
+        "--updates", type=int, default=20, help="updates per chunk (default 20)"
     )
     parser.add_argument(
-        "--repeats", type=int, default=5, help="interleaved repeats (median; default 5)"
+        "--repeats",
+        type=int,
+        default=40,
+        help="rounds of one chunk per method (median; default 40)",
     )
     parser.add_argument(
         "--num-envs", type=int, default=A2CConfig.num_envs, help="cells per update"
@@ -70,15 +80,17 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     rollout: list[float] = []
     update: dict[str, list[float]] = {m: [] for m in METHODS}
-    for _ in range(args.repeats):  # interleaved, so drifts of the machine hit all alike
-        for m in METHODS:
-            r, u = time_updates(m, args.updates, args.num_envs)
-            rollout.append(r)
-            update[m].append(u)
+    trainers = {m: replaying_trainer(m, args.num_envs) for m in METHODS}
+    for r in range(args.repeats):  # rotating order: drifts of the machine hit all alike
+        for m in METHODS[r % len(METHODS) :] + METHODS[: r % len(METHODS)]:
+            roll_s, update_s = time_chunk(*trainers[m], args.updates)
+            rollout.append(roll_s)
+            update[m].append(update_s)
     roll = statistics.median(rollout)
     base = statistics.median(update["wogm"])
     print(
-        f"A2C on the robot cell, {args.num_envs} cells, 1 torch thread; median of {args.repeats} interleaved repeats"
+        f"A2C on the robot cell, {args.num_envs} cells, 1 torch thread; median of "
+        f"{args.repeats} rounds of {args.updates} updates per method, interleaved"
     )
     print(
         f"rollout ({A2CConfig.n_steps} steps of every cell, both robots acting): {roll * 1e3:.3f} ms"
