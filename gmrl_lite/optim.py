@@ -167,6 +167,7 @@ class _Bucket:
             buffer() for _ in range(6)
         )
         self.g_views, self.w_views = self.views(self.g), self.views(self.w)
+        self.mu = torch.empty(len(params), dtype=p0.dtype)  # λμ per layer (kernels)
         self.work_views = self.views(self.work)
         self.denom_views = self.views(self.denom)
         self.exp_avg_views = (
@@ -262,7 +263,6 @@ class _Bucket:
         if self.flat_np is None:
             self.flat_np = {k: kernels.array(v) for k, v in self._named().items()}
             self.flat_np["w"] = kernels.array(self.w)
-            self.mu = torch.empty(len(self.sizes), dtype=self.d.dtype)  # λμ per layer
             self.flat_np["mu"] = kernels.array(self.mu)
             self.flat_np["lengths"] = self.segments.lengths.cpu().numpy()
         return self.flat_np
@@ -661,13 +661,12 @@ class GMAdam(_GMBase):
         for state in b.states:
             state["step"] = b.step
         exp_avg, exp_avg_sq = b.flat["exp_avg"], b.flat["exp_avg_sq"]
-        if fused:
-            pass  # m, v and the denominator: in layer_fused_decide
-        elif in_place:
+        # fused: m, v and the denominator are made in layer_fused_decide, below
+        if not fused and in_place:
             torch._foreach_lerp_(b.exp_avg_views, g, 1 - beta1)
             exp_avg_sq.mul_(beta2)
             torch._foreach_addcmul_(b.exp_avg_sq_views, g, g, value=1 - beta2)
-        else:
+        elif not fused:
             exp_avg.lerp_(g, 1 - beta1)
             exp_avg_sq.mul_(beta2).addcmul_(g, g, value=1 - beta2)
         bias_correction1 = 1 - beta1**b.step
