@@ -17,7 +17,8 @@ every iteration) go to ``runs/<study>/``, which is not committed.  After every r
   paper's metric (``max_avg_return``: the maximum over training of the moving
   average of training-episode returns) and of ``final_eval_return`` (the
   deterministic policy after training, 10 episodes);
-* ``PROVENANCE.json``: command, package version, git commit, date, budget.
+* ``PROVENANCE.json``: command, package version, git commit, date, budget;
+  a folder grown by several commands keeps each in ``sessions``.
 """
 
 from __future__ import annotations
@@ -99,6 +100,7 @@ class Study:
         self.overrides = overrides or {}
         self.out = Path(out) if out else DATA / name
         self.runs_dir = Path(runs_dir) if runs_dir else ROOT / "runs" / name
+        self._session_started: str | None = None  # names this command's session
 
     def grid(self) -> list[tuple[str, str, int]]:
         # seeds outermost: a partial study covers every env and method evenly
@@ -181,6 +183,7 @@ class Study:
         )
         if not todo:  # nothing made: the stored provenance still names its maker
             return 0
+        self._session_started = None  # a new session in PROVENANCE.json
         self.write_provenance(command)
         t0 = time.perf_counter()
         for k, result in enumerate(self._results_of(todo, workers), 1):
@@ -281,22 +284,79 @@ class Study:
         _write_csv(self.out / "table.csv", table(rows))
 
     def write_provenance(self, command: str) -> None:
+        """Write OUT/PROVENANCE.json for the whole folder.
+
+        A folder grown by several commands (other envs, methods or seeds, run
+        one after another) keeps each of them in ``sessions``, and keeps the
+        fields an earlier writer added (a note, say).  The top level describes
+        the folder: the envs, seeds, steps and methods per env of every run it
+        holds; ``runs_planned`` counts those runs and the cells this command
+        has still to run; ``command``, ``git_commit`` and ``date`` name the
+        latest command.
+        """
         import gmrl_lite
 
-        prov = {
-            "study": self.name,
+        path = self.out / "PROVENANCE.json"
+        previous = json.loads(path.read_text()) if path.exists() else {}
+        now = dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+        if self._session_started is None:
+            self._session_started = now
+        stored = set(self._tabled("summary")) | {
+            (r["summary"]["env_id"], r["summary"]["method"], r["summary"]["seed"])
+            for r in self.results()
+        }
+        planned = stored | set(self.grid())
+        order = [*previous.get("methods", []), *self.methods]
+
+        def rank(method: str) -> tuple[int, str]:  # earlier order first, then a-z
+            return (order.index(method) if method in order else len(order), method)
+
+        in_folder = {e for e, _, _ in planned}
+        envs = [
+            e
+            for e in dict.fromkeys([*previous.get("envs", []), *self.envs])
+            if e in in_folder
+        ]
+        envs += sorted(in_folder - set(envs))
+        methods_per_env = {
+            e: sorted({m for e2, m, _ in planned if e2 == e}, key=rank) for e in envs
+        }
+        session = {
             "command": command,
-            "budget": self.budget,
-            "steps_per_env": self.steps,
+            "started": self._session_started,
+            "date": now,
+            "git_commit": git_commit(),
+            "package_version": gmrl_lite.__version__,
             "envs": list(self.envs),
             "methods": list(self.methods),
             "seeds": list(self.seeds),
-            "overrides": self.overrides,
-            "runs_done": len(self.done()),
             "runs_planned": len(self.grid()),
+            "runs_done": len(self.done()),
+        }
+        sessions = list(previous.get("sessions", []))
+        if sessions and sessions[-1].get("started") == self._session_started:
+            sessions[-1] = session  # the same command, one more run finished
+        else:
+            sessions.append(session)
+        prov = {
+            **previous,
+            "study": self.name,
+            "command": command,
+            "budget": self.budget,
+            "steps_per_env": {
+                **previous.get("steps_per_env", {}),
+                **{e: self.steps[e] for e in self.envs},
+            },
+            "envs": envs,
+            "methods": sorted({m for _, m, _ in planned}, key=rank),
+            "methods_per_env": methods_per_env,
+            "seeds": sorted({s for _, _, s in planned}),
+            "overrides": self.overrides,
+            "runs_done": len(stored),
+            "runs_planned": len(planned),
             "package_version": gmrl_lite.__version__,
-            "git_commit": git_commit(),
-            "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+            "git_commit": session["git_commit"],
+            "date": now,
             "python": sys.version.split()[0],
             "metrics": {
                 "max_avg_return": "the paper's metric: maximum over training of the "
@@ -304,8 +364,9 @@ class Study:
                 "final_eval_return": "mean return of 10 (Atari: 3) deterministic "
                 "evaluation episodes after training, normalisation frozen",
             },
+            "sessions": sessions,
         }
-        _write_atomic(self.out / "PROVENANCE.json", json.dumps(prov, indent=1))
+        _write_atomic(path, json.dumps(prov, indent=1))
 
 
 def table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

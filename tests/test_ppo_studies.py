@@ -156,3 +156,36 @@ def test_bench_sb3_kwargs_mirror_the_config():
     assert kw["learning_rate"](0.5) == pytest.approx(5e-4)  # lin_1e-3
     assert kw["clip_range"](0.5) == pytest.approx(0.1)  # lin_0.2
     assert kw["policy_kwargs"]["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
+
+
+def test_a_folder_grown_by_several_commands_keeps_each_in_its_provenance(
+    tmp_path, capsys
+):
+    """Commands that add methods or seeds to one folder are each kept in
+    `sessions` (one entry per command, however many runs it made); the top
+    level describes every run the folder holds; a field an earlier writer
+    added (a note) is kept."""
+    out, runs = tmp_path / "data", tmp_path / "runs"
+    argv = ["--budget", "ci", "--out", str(out), "--runs-dir", str(runs)]
+    assert cartpole.main([*argv, "--methods", "wogm", "--seeds", "2"]) == 0
+    path = out / "PROVENANCE.json"
+    prov = json.loads(path.read_text())
+    assert [s["runs_done"] for s in prov["sessions"]] == [2]  # one command
+    assert prov["runs_done"] == 2 and prov["runs_planned"] == 2
+    path.write_text(json.dumps({**prov, "note": "kept"}))
+    assert cartpole.main([*argv, "--methods", "am-wgm"]) == 0
+    prov = json.loads(path.read_text())
+    first, second = prov["sessions"]
+    assert "--methods wogm" in first["command"] and first["seeds"] == [1, 2]
+    assert "--methods am-wgm" in second["command"] and second["methods"] == ["am-wgm"]
+    assert prov["command"] == second["command"] and prov["date"] == second["date"]
+    assert (first["runs_planned"], second["runs_planned"]) == (2, 1)
+    assert prov["note"] == "kept"
+    assert prov["methods_per_env"] == {"CartPole-v1": ["wogm", "am-wgm"]}
+    assert prov["methods"] == ["wogm", "am-wgm"] and prov["seeds"] == [1, 2]
+    assert prov["runs_done"] == 3 and prov["runs_planned"] == 3
+    assert len(ppo_studies.read_csv(out / "summary.csv")) == 3
+    capsys.readouterr()
+    assert cartpole.main([*argv, "--methods", "am-wgm"]) == 0  # nothing to run
+    assert "1 of 1 runs done, 0 to run" in capsys.readouterr().out
+    assert json.loads(path.read_text()) == prov  # and nothing rewritten
