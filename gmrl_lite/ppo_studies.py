@@ -57,6 +57,14 @@ def _thin(rows: list[dict[str, Any]], keys: Sequence[str], points: int) -> list[
     return [{k: _round(r.get(k)) for k in keys if k in r} for r in rows]
 
 
+def _cells(results: list[dict[str, Any]]) -> set[tuple[str, str, int]]:
+    """The (env_id, method, seed) of run results."""
+    return {
+        (r["summary"]["env_id"], r["summary"]["method"], r["summary"]["seed"])
+        for r in results
+    }
+
+
 def _round(v: Any) -> Any:
     if isinstance(v, float):
         return None if not np.isfinite(v) else float(f"{v:.6g}")
@@ -225,10 +233,7 @@ class Study:
         """Rebuild the tables from the run files, keeping the stored rows of
         every run that has no file (nothing stored is ever dropped)."""
         results = self.results()
-        filed = {
-            (r["summary"]["env_id"], r["summary"]["method"], r["summary"]["seed"])
-            for r in results
-        }
+        filed = _cells(results)
         kept = {
             name: [
                 row
@@ -301,23 +306,16 @@ class Study:
         now = dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
         if self._session_started is None:
             self._session_started = now
-        stored = set(self._tabled("summary")) | {
-            (r["summary"]["env_id"], r["summary"]["method"], r["summary"]["seed"])
-            for r in self.results()
-        }
+        stored = set(self._tabled("summary")) | _cells(self.results())
         planned = stored | set(self.grid())
         order = [*previous.get("methods", []), *self.methods]
 
         def rank(method: str) -> tuple[int, str]:  # earlier order first, then a-z
             return (order.index(method) if method in order else len(order), method)
 
-        in_folder = {e for e, _, _ in planned}
-        envs = [
-            e
-            for e in dict.fromkeys([*previous.get("envs", []), *self.envs])
-            if e in in_folder
-        ]
-        envs += sorted(in_folder - set(envs))
+        in_folder = {e for e, _, _ in planned}  # earlier order first, then a-z
+        ordered = [*previous.get("envs", []), *self.envs, *sorted(in_folder)]
+        envs = [e for e in dict.fromkeys(ordered) if e in in_folder]
         methods_per_env = {
             e: sorted({m for e2, m, _ in planned if e2 == e}, key=rank) for e in envs
         }
