@@ -530,6 +530,21 @@ def finished_keys(out: Path, runs: list[Run]) -> set[str]:
     return {r.key for r in runs if r.key in tabled or _has_run_file(out, r.key)}
 
 
+def _exit_with_parent(parent: int) -> None:
+    """Pool-worker initializer: exit once the driver that made the pool is gone.
+
+    A driver killed by a signal runs no cleanup, and its workers would go on
+    for hours with runs whose results nobody can write any more."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _executor(address: str, workers: int):
     """(submit, as_completed, close) for local processes or a Dask scheduler."""
     if address == "local":
@@ -537,7 +552,10 @@ def _executor(address: str, workers: int):
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         pool = ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context("spawn")
+            workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_exit_with_parent,
+            initargs=(os.getpid(),),
         )
         return pool.submit, as_completed, lambda: pool.shutdown(cancel_futures=True)
     from distributed import Client

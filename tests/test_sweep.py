@@ -329,6 +329,32 @@ def test_sigkill_of_a_worker_is_survived_in_the_same_sweep(tmp_path):
 
 
 @pytest.mark.slow
+def test_workers_exit_when_their_driver_is_killed(tmp_path):
+    """A driver killed by a signal runs no cleanup; its workers must not go on
+    with runs whose results nobody can write."""
+    import psutil
+
+    out = tmp_path / "out"
+    spec_file = write_toml(tmp_path / "kill.toml", out, runs_per_seed=3, seeds=2)
+    proc = _start(spec_file, workers=2)
+    _wait_for_runs(out, 1, proc)
+    workers = [
+        p
+        for p in psutil.Process(proc.pid).children(recursive=True)
+        if "spawn_main" in " ".join(p.cmdline())
+    ]
+    assert workers, "no worker process found"
+    proc.kill()  # the driver alone, not its process group
+    proc.wait()
+    gone, alive = psutil.wait_procs(workers, timeout=30)
+    try:
+        assert not alive, f"{len(alive)} of {len(workers)} workers outlived the driver"
+    finally:
+        for p in alive:
+            p.kill()
+
+
+@pytest.mark.slow
 def test_dask_executor_on_a_local_cluster_matches_local_processes(tmp_path):
     from distributed import LocalCluster
 
