@@ -17,6 +17,7 @@ from pathlib import Path
 
 import nbformat
 import pandas as pd
+import psutil
 import pytest
 
 from gmrl_lite.sweep import Spec, SpecError, plan, run_sweep, write_tables
@@ -304,11 +305,8 @@ def test_sigkill_of_the_driver_then_rerun_completes_exactly_once(tmp_path):
     assert not list((out / "runs").glob(".*"))  # no temp file left behind
 
 
-@pytest.mark.slow
-def test_sigkill_of_a_worker_is_survived_in_the_same_sweep(tmp_path):
-    import psutil
-
-    out = tmp_path / "out"
+def _sweep_with_a_finished_run(tmp_path: Path, out: Path):
+    """A 2-worker sweep of 6 runs, once its first run is written: (driver, workers)."""
     spec_file = write_toml(tmp_path / "kill.toml", out, runs_per_seed=3, seeds=2)
     proc = _start(spec_file, workers=2)
     _wait_for_runs(out, 1, proc)
@@ -318,6 +316,13 @@ def test_sigkill_of_a_worker_is_survived_in_the_same_sweep(tmp_path):
         if "spawn_main" in " ".join(p.cmdline())  # not the resource tracker
     ]
     assert workers, "no worker process found"
+    return proc, workers
+
+
+@pytest.mark.slow
+def test_sigkill_of_a_worker_is_survived_in_the_same_sweep(tmp_path):
+    out = tmp_path / "out"
+    proc, workers = _sweep_with_a_finished_run(tmp_path, out)
     workers[0].send_signal(signal.SIGKILL)
     output = proc.communicate(timeout=600)[0]
     assert proc.returncode == 0, output
@@ -332,18 +337,8 @@ def test_sigkill_of_a_worker_is_survived_in_the_same_sweep(tmp_path):
 def test_workers_exit_when_their_driver_is_killed(tmp_path):
     """A driver killed by a signal runs no cleanup; its workers must not go on
     with runs whose results nobody can write."""
-    import psutil
-
     out = tmp_path / "out"
-    spec_file = write_toml(tmp_path / "kill.toml", out, runs_per_seed=3, seeds=2)
-    proc = _start(spec_file, workers=2)
-    _wait_for_runs(out, 1, proc)
-    workers = [
-        p
-        for p in psutil.Process(proc.pid).children(recursive=True)
-        if "spawn_main" in " ".join(p.cmdline())
-    ]
-    assert workers, "no worker process found"
+    proc, workers = _sweep_with_a_finished_run(tmp_path, out)
     proc.kill()  # the driver alone, not its process group
     proc.wait()
     gone, alive = psutil.wait_procs(workers, timeout=30)
