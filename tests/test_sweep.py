@@ -341,7 +341,7 @@ def test_workers_exit_when_their_driver_is_killed(tmp_path):
     proc, workers = _sweep_with_a_finished_run(tmp_path, out)
     proc.kill()  # the driver alone, not its process group
     proc.wait()
-    gone, alive = psutil.wait_procs(workers, timeout=30)
+    _, alive = psutil.wait_procs(workers, timeout=30)
     try:
         assert not alive, f"{len(alive)} of {len(workers)} workers outlived the driver"
     finally:
