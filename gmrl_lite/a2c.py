@@ -384,8 +384,8 @@ class Trainer:
         rec["success"].append(
             bool(delivered[0] >= self.target and delivered[1] >= self.target)
         )
-        rec["lam_scara"].append(float(self.opts[0].param_groups[0]["lam"]))
-        rec["lam_six_axis"].append(float(self.opts[1].param_groups[0]["lam"]))
+        rec["lam_scara"].append(self.opts[0].run_state()["lam"])
+        rec["lam_six_axis"].append(self.opts[1].run_state()["lam"])
 
     # -- training ------------------------------------------------------------
     def rollout(self) -> dict[str, np.ndarray]:
@@ -494,7 +494,12 @@ class Trainer:
         if self.updates % c.layer_stats_every == 0:
             for i, opt in enumerate(self.opts):
                 self.layer_rows.append(
-                    (self.updates, self.episodes_done, i, opt.layer_stats())
+                    (
+                        self.updates,
+                        self.episodes_done,
+                        i,
+                        {k: v[0] for k, v in opt.layer_stats().items()},
+                    )
                 )
 
     # -- testing ---------------------------------------------------------------

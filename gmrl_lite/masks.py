@@ -1,15 +1,23 @@
-"""The gradient-monitoring mask of one or more layers: decision matrix D,
-threshold μ and mask M = H(D − λμ)  (SPEC §1.2–1.4).
+"""The gradient-monitoring mask: decision matrix D, threshold μ and mask
+M = H(D − λμ)  (SPEC §1.2–1.4).
 
-Every function works on a *flat* tensor holding several layers one after the
-other ("segments" of the given lengths), so that a whole network is masked
-in a handful of tensor operations; a single layer is one segment.
+The functions work on *flat* tensors, the layers laid one after another
+(`flatten`), so that a network is masked in a handful of tensor operations.
+A layer may stack S runs along its first dimension (`runs=S`): each
+(layer, run) slice is a *segment* with its own μ.  One rule makes the
+threshold, whatever S and wherever a segment lies: μ is the segment's
+float64 sum (one `segment_reduce`) over its length, λμ is formed in float64
+and D is compared with it in float64; a run's mask is the same alone or in
+an ensemble.
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import torch
 from torch import Tensor
+from torch._utils import _flatten_dense_tensors, _unflatten_dense_tensors
 
 DECISIONS = ("u/w", "w/u", "u*w")
 """Decision matrices: |u/W| (the paper's choice), |W/u| and |u∘W|."""
@@ -19,118 +27,60 @@ DIV_EPS = 1e-12
 a zero update) gives a large but finite D, never inf or NaN."""
 
 
-class Segments:
-    """Layers laid one after another in a flat tensor: their sizes, and the
-    per-layer reductions GM needs.  Many small layers are reduced with one
-    `segment_reduce`; a few large ones layer by layer, which is faster."""
-
-    LOOP_SIZE = 4096  # mean layer size from which a loop over layers wins
-
-    def __init__(self, sizes: list[int], device: torch.device | None = None) -> None:
-        self.sizes = list(sizes)
-        self.n = sum(self.sizes)
-        self.lengths = torch.tensor(self.sizes, device=device)
-        self.loop = len(self.sizes) == 1 or self.n >= self.LOOP_SIZE * len(self.sizes)
-        self.ids = (
-            None
-            if self.loop
-            else torch.repeat_interleave(
-                torch.arange(len(self.sizes), device=device),
-                self.lengths,
-                output_size=self.n,
-            )
-        )
-
-    def split(self, x: Tensor) -> tuple[Tensor, ...]:
-        return x.split(self.sizes)
-
-    def sums(self, x: Tensor) -> Tensor:
-        """Σ x of each layer."""
-        if len(self.sizes) == 1:
-            return x.sum().reshape(1)
-        if self.loop:
-            return torch.stack([s.sum() for s in self.split(x)])
-        return torch.segment_reduce(x, "sum", lengths=self.lengths)
-
-    def abs_sums(self, x: Tensor) -> Tensor:
-        """Σ |x| of each layer."""
-        if self.loop:
-            return torch.stack(torch._foreach_norm(list(self.split(x)), 1))
-        return torch.segment_reduce(x.abs(), "sum", lengths=self.lengths)
-
-    def dots(self, x: Tensor, y: Tensor) -> Tensor:
-        """Σ x·y of each layer."""
-        if self.loop:
-            return torch.stack(
-                [
-                    torch.dot(a, b)
-                    for a, b in zip(self.split(x), self.split(y), strict=True)
-                ]
-            )
-        return torch.segment_reduce(x * y, "sum", lengths=self.lengths)
-
-    def at_least(self, d: Tensor, thr: Tensor, out: Tensor) -> Tensor:
-        """out = (d ≥ thr of its layer), written as 0/1 in out's dtype."""
-        if len(self.sizes) == 1:
-            return torch.ge(d, thr, out=out)
-        if self.loop:
-            for ds, os, t in zip(
-                self.split(d), self.split(out), thr.tolist(), strict=True
-            ):
-                torch.ge(ds, t, out=os)
-            return out
-        return torch.ge(d, thr.index_select(0, self.ids), out=out)
+def flatten(tensors: list[Tensor]) -> Tensor:
+    """The tensors laid one after another in one flat tensor (one copy)."""
+    return _flatten_dense_tensors(tensors)
 
 
-def decision_matrix(
-    x: Tensor,
-    w: Tensor,
-    decision: str = "u/w",
-    out: Tensor | None = None,
-    scratch: Tensor | None = None,
-) -> Tensor:
+def unflatten(flat: Tensor, like: list[Tensor]) -> list[Tensor]:
+    """Views of `flat` shaped like the tensors `like` (the inverse of `flatten`)."""
+    return list(_unflatten_dense_tensors(flat, like))
+
+
+@lru_cache(maxsize=256)
+def segment_lengths(sizes: tuple[int, ...], runs: int = 1) -> Tensor:
+    """The lengths of the (layer, run) segments of layers of these sizes."""
+    return torch.tensor([n // runs for n in sizes]).repeat_interleave(runs)
+
+
+def decision_matrix(x: Tensor, w: Tensor, decision: str = "u/w") -> Tensor:
     """D for the monitored signal `x` (Adam's update u, or the gradient) and
-    the weights `w`, element by element; always finite and ≥ 0 for finite
-    inputs.  `out` and `scratch` are optional buffers of x's shape."""
-    out = torch.empty_like(x) if out is None else out
-    scratch = torch.empty_like(x) if scratch is None else scratch
+    the weights `w`, entry by entry; finite and ≥ 0 for finite inputs."""
     if decision == "u/w":
-        torch.abs(w, out=scratch).add_(DIV_EPS)
-        return torch.abs(x, out=out).div_(scratch)
+        return x.abs().div_(w.abs().add_(DIV_EPS))
     if decision == "w/u":
-        torch.abs(x, out=scratch).add_(DIV_EPS)
-        return torch.abs(w, out=out).div_(scratch)
+        return w.abs().div_(x.abs().add_(DIV_EPS))
     if decision == "u*w":
-        return torch.mul(x, w, out=out).abs_()
+        return torch.mul(x, w).abs_()
     raise ValueError(f"decision must be one of {DECISIONS}, got {decision!r}")
 
 
-def segment_threshold(
-    d: Tensor, segments: Segments, threshold: str | float = "mean"
-) -> Tensor:
-    """μ of each layer of `d`: its mean, or its `threshold`-th percentile (0–100)."""
+def thresholds(d: Tensor, lengths: Tensor, threshold: str | float = "mean") -> Tensor:
+    """μ of each segment of flat `d`, float64: its mean, or its
+    `threshold`-th percentile (0–100)."""
+    d = d.to(torch.float64)
     if threshold == "mean":
-        if len(segments.sizes) == 1:
-            return d.mean().reshape(1)
-        if segments.loop:
-            return torch.stack([s.mean() for s in segments.split(d)])
-        return torch.segment_reduce(d, "mean", lengths=segments.lengths)
+        return torch.segment_reduce(d, "sum", lengths=lengths).div_(lengths)
     q = float(threshold) / 100.0
-    return torch.stack([torch.quantile(p, q) for p in segments.split(d)])
+    parts = d.split(lengths.tolist())
+    return torch.stack([torch.quantile(p, q) for p in parts])
 
 
-def heaviside_mask(
-    d: Tensor,
-    mu: Tensor,
-    lam: float,
-    segments: Segments | None = None,
-    out: Tensor | None = None,
-) -> Tensor:
-    """M = H(D − λμ) with H(0) = 1, as a float tensor of 0s and 1s; `mu`
-    holds one threshold per layer of `segments` (default: one layer)."""
-    segments = Segments([d.numel()], d.device) if segments is None else segments
-    out = torch.empty_like(d) if out is None else out
-    return segments.at_least(d, mu.mul(lam), out)
+def heaviside_mask(d: Tensor, lam_mu: Tensor, lengths: Tensor | None = None) -> Tensor:
+    """M = H(D − λμ) with H(0) = 1, as a bool tensor of d's shape; `lam_mu`
+    holds λμ of each segment of flat `d` (default: of each run stacked along
+    d's first dimension, or of d), and the comparison is made in float64."""
+    lam_mu = lam_mu.to(torch.float64).reshape(-1)
+    if lengths is None:
+        shape = (lam_mu.numel(),) + (1,) * (d.dim() - 1)
+        return torch.ge(d, lam_mu.reshape(shape) if d.dim() else lam_mu[0])
+    per_entry = torch.repeat_interleave(lam_mu, lengths, output_size=d.numel())
+    return torch.ge(d.to(torch.float64), per_entry)
+
+
+def run_threshold(d: Tensor, runs: int = 1, threshold: str | float = "mean") -> Tensor:
+    """μ of each of the `runs` runs stacked in one layer `d`: float64, (runs,)."""
+    return thresholds(d.reshape(-1), segment_lengths((d.numel(),), runs), threshold)
 
 
 def gm_mask(
@@ -140,17 +90,11 @@ def gm_mask(
     *,
     decision: str = "u/w",
     threshold: str | float = "mean",
-    sizes: list[int] | None = None,
+    runs: int = 1,
 ) -> Tensor:
-    """The mask of one layer (or of flat layers of the given sizes): H(D(x, W) − λ μ(D))."""
+    """The mask of one layer (of `runs` stacked runs, each with this λ), as
+    0s and 1s in x's dtype: H(D(x, W) − λ μ(D))."""
     d = decision_matrix(x.reshape(-1), w.reshape(-1), decision)
-    segments = Segments([d.numel()] if sizes is None else sizes, d.device)
-    mu = segment_threshold(d, segments, threshold)
-    return heaviside_mask(d, mu, lam, segments).reshape(x.shape)
-
-
-def active_rows(mask: Tensor) -> tuple[int, int]:
-    """(active, total) rows of one layer's mask: a row (an output neuron of a
-    weight matrix, or an entry of a bias) is active when any entry in it is."""
-    rows = mask.reshape(mask.shape[0], -1) if mask.dim() > 1 else mask.reshape(-1, 1)
-    return int((rows > 0).any(dim=1).sum()), rows.shape[0]
+    lengths = segment_lengths((d.numel(),), runs)
+    lam_mu = thresholds(d, lengths, threshold).mul_(lam)
+    return heaviside_mask(d, lam_mu, lengths).reshape(x.shape).to(x.dtype)

@@ -1,20 +1,13 @@
 """Gradient-monitoring optimizers: `GMAdam`, and `GradientMonitor`, which
-masks the gradients of any torch optimizer.
-
-Both keep the state of each param group's parameters in a few *flat*
-buffers (one per dtype/device/step count), so a masked step over a whole
-network is a fixed handful of tensor operations instead of a Python loop
-over layers; the per-parameter entries of `optimizer.state` are views into
-those buffers, so `state_dict()` looks like torch's Adam plus `mask` and
-`momentum` entries.  A bucket of few large layers is not gathered: its
-gradients and weights are read where they are, and GMAdam's masked step runs
-in two fused passes per layer (`gmrl_lite.kernels`); with λ > 0 the first
-pass updates Adam's moments too.
+masks the gradients of any torch optimizer.  One implementation serves one
+run and many (``runs=S``, see GMAdam); the arithmetic is torch's own
+`torch._foreach_*` passes and the threshold rule of `gmrl_lite.masks`.
 """
 
 from __future__ import annotations
 
 import copy
+import inspect
 from collections.abc import Iterable
 from typing import Any
 
@@ -22,296 +15,123 @@ import torch
 from torch import Tensor
 from torch.optim import Optimizer
 
-from gmrl_lite import kernels, schedule
-from gmrl_lite.masks import (
-    DECISIONS,
-    DIV_EPS,
-    Segments,
-    decision_matrix,
-    heaviside_mask,
-    segment_threshold,
-)
+from gmrl_lite import masks, schedule
 
 METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
 PLACEMENTS = ("update", "grad")
-ADAM_KWARGS = {
-    "betas": (0.9, 0.999),
-    "eps": 1e-8,
-    "weight_decay": 0.0,
-    "amsgrad": False,
-    "maximize": False,
-}
 MOMENTUM_METHODS = ("m-wgm", "am-wgm")
-SCHEDULED_METHODS = ("f-wgm", "u-wgm")
+ADAM_KWARGS = dict(
+    betas=(0.9, 0.999), eps=1e-8, weight_decay=0.0, amsgrad=False, maximize=False
+)
 
 
-def _fail(name: str, allowed: str, value: Any) -> None:
-    raise ValueError(f"{name} must be {allowed}, got {value!r}")
+def _number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
 
 
-def _validate_gm(group: dict) -> None:
-    """Check every gradient-monitoring hyperparameter of a param group."""
-    method = group["method"]
-    if method not in METHODS:
-        _fail("method", f"one of {METHODS}", method)
-    lam = group["lam"]
-    if (
-        isinstance(lam, bool)
-        or not isinstance(lam, int | float)
-        or not lam >= 0
-        or lam == float("inf")
-    ):
-        _fail("lam", "a finite number >= 0", lam)
-    if method == "am-wgm" and lam > 1:
-        _fail("lam", "in [0, 1] for am-wgm (it is clamped there)", lam)
-    zeta = group["zeta"]
-    if isinstance(zeta, bool) or not isinstance(zeta, int | float) or not 0 <= zeta < 1:
-        _fail("zeta", "a number in [0, 1)", zeta)
-    alpha = group["alpha"]
-    if (
-        isinstance(alpha, bool)
-        or not isinstance(alpha, int | float)
-        or not 0 <= alpha <= 1
-    ):
-        _fail("alpha", "a number in [0, 1]", alpha)
-    start = group["eta_start"]
-    if start != "first_success" and (
-        isinstance(start, bool) or not isinstance(start, int) or start < 0
-    ):
-        _fail("eta_start", "an integer >= 0 or 'first_success'", start)
-    repeat = group["eta_repeat"]
-    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
-        _fail("eta_repeat", "an integer >= 1", repeat)
-    init = group["mask_init"]
-    if (
-        isinstance(init, bool)
-        or not isinstance(init, int | float)
-        or not 0 <= init <= 1
-    ):
-        _fail("mask_init", "a number in [0, 1]", init)
-    if group["placement"] not in PLACEMENTS:
-        _fail("placement", f"one of {PLACEMENTS}", group["placement"])
-    if group["decision"] not in DECISIONS:
-        _fail("decision", f"one of {DECISIONS}", group["decision"])
-    thr = group["threshold"]
-    if thr != "mean" and (
-        isinstance(thr, bool) or not isinstance(thr, int | float) or not 0 <= thr <= 100
-    ):
-        _fail("threshold", "'mean' or a percentile in [0, 100]", thr)
-    if group["rule"] not in schedule.RULES:
-        _fail("rule", f"one of {schedule.RULES}", group["rule"])
+def _integer(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
 
 
-def _validate_adam(group: dict) -> None:
-    lr = float(group["lr"])
-    if not 0.0 <= lr:
-        _fail("lr", "a number >= 0", group["lr"])
-    betas = group["betas"]
-    if not (
-        isinstance(betas, tuple | list)
-        and len(betas) == 2
-        and all(0 <= b < 1 for b in betas)
-    ):
-        _fail("betas", "a pair of numbers in [0, 1)", betas)
-    if not group["eps"] >= 0:
-        _fail("eps", "a number >= 0", group["eps"])
-    if not group["weight_decay"] >= 0:
-        _fail("weight_decay", "a number >= 0", group["weight_decay"])
+def _check(ok: bool, name: str, allowed: str, value: Any) -> None:
+    if not ok:
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
 
 
-class _Bucket:
-    """Parameters of one group sharing dtype, device and step count, with
-    their optimizer state in flat buffers (state[p][key] are views)."""
+GM_CHECKS = {  # a param group's GM hyperparameters: (is it allowed, what is)
+    "method": (lambda v: v in METHODS, f"one of {METHODS}"),
+    "lam": (lambda v: _number(v) and 0 <= v < float("inf"), "a finite number >= 0"),
+    "zeta": (lambda v: _number(v) and 0 <= v < 1, "a number in [0, 1)"),
+    "alpha": (lambda v: _number(v) and 0 <= v <= 1, "a number in [0, 1]"),
+    "mask_init": (lambda v: _number(v) and 0 <= v <= 1, "a number in [0, 1]"),
+    "eta_start": (
+        lambda v: v == "first_success" or (_integer(v) and v >= 0),
+        "an integer >= 0 or 'first_success'",
+    ),
+    "eta_repeat": (lambda v: _integer(v) and v >= 1, "an integer >= 1"),
+    "placement": (lambda v: v in PLACEMENTS, f"one of {PLACEMENTS}"),
+    "decision": (lambda v: v in masks.DECISIONS, f"one of {masks.DECISIONS}"),
+    "threshold": (
+        lambda v: v == "mean" or (_number(v) and 0 <= v <= 100),
+        "'mean' or a percentile in [0, 100]",
+    ),
+    "rule": (lambda v: v in schedule.RULES, f"one of {schedule.RULES}"),
+    "runs": (lambda v: _integer(v) and v >= 1, "an integer >= 1"),
+}
+ADAM_CHECKS = {
+    "lr": (lambda v: _number(v) and v >= 0, "a number >= 0"),
+    "betas": (
+        lambda v: (
+            isinstance(v, tuple | list)
+            and len(v) == 2
+            and all(_number(b) and 0 <= b < 1 for b in v)
+        ),
+        "a pair of numbers in [0, 1)",
+    ),
+    "eps": (lambda v: _number(v) and v >= 0, "a number >= 0"),
+    "weight_decay": (lambda v: _number(v) and v >= 0, "a number >= 0"),
+}
 
-    def __init__(
-        self, params: list[Tensor], state: dict, keys: dict[str, float]
-    ) -> None:
-        self.params = params
-        self.sizes = [p.numel() for p in params]
-        p0 = params[0]
-        n = sum(self.sizes)
-        self.segments = Segments(self.sizes, p0.device)
-        rows = [p.shape[0] if p.dim() > 0 and p.numel() > 0 else 1 for p in params]
-        self.rows_per_layer = torch.tensor(rows, device=p0.device)
-        self.row_lengths = torch.tensor(
-            [
-                n // r
-                for p, r in zip(params, rows, strict=True)
-                for n in [p.numel()]
-                for _ in range(r)
-            ],
-            device=p0.device,
-        )
-        self.flat: dict[str, Tensor] = {}
-        for key, fill in keys.items():
-            parts = [
-                state[p][key].reshape(-1)
-                if key in state[p]
-                else torch.full((p.numel(),), fill, dtype=p.dtype, device=p.device)
-                for p in params
-            ]
-            flat = torch.cat(parts) if len(parts) > 1 else parts[0].clone()
-            self.flat[key] = flat
-            for p, view in zip(params, self.views(flat), strict=True):
-                state[p][key] = view
-        self.states = [state[p] for p in params]
-        self.step = self.states[0].get("step", 0)
-        for st in self.states:
-            st["step"] = self.step
 
-        def buffer() -> Tensor:
-            return torch.empty(n, dtype=p0.dtype, device=p0.device)
+def _validate(group: dict, checks: dict) -> None:
+    """Range-check the hyperparameters of a param group, and its parameters."""
+    for key, (ok, allowed) in checks.items():
+        _check(ok(group[key]), key, allowed, group[key])
+    if group["method"] == "am-wgm":
+        lam = group["lam"]
+        _check(lam <= 1, "lam", "in [0, 1] for am-wgm (it is clamped there)", lam)
+    runs = group["runs"]
+    for p in group["params"]:
+        _check(not p.is_complex(), "params", "real tensors (not complex)", p.dtype)
+        stacked = runs == 1 or (p.dim() >= 1 and p.shape[0] == runs)
+        where = "every parameter's first dimension"
+        _check(stacked, where, f"runs={runs} (the runs it stacks)", tuple(p.shape))
 
-        # scratch space reused at every step: no large allocation in the hot path
-        self.g, self.w, self.denom, self.dir, self.d, self.work = (
-            buffer() for _ in range(6)
-        )
-        self.g_views, self.w_views = self.views(self.g), self.views(self.w)
-        self.mu = torch.empty(len(params), dtype=p0.dtype)  # λμ per layer (kernels)
-        self.work_views = self.views(self.work)
-        self.denom_views = self.views(self.denom)
-        self.exp_avg_views = (
-            self.views(self.flat["exp_avg"]) if "exp_avg" in self.flat else None
-        )
-        self.exp_avg_sq_views = (
-            self.views(self.flat["exp_avg_sq"]) if "exp_avg_sq" in self.flat else None
-        )
-        self.arrays: dict[str, list] | None = None  # numpy views, for the kernels
-        self.flat_np: dict[str, Any] | None = None
-        self.effective_views = {
-            key: self.views(self.flat[key])
-            for key in ("mask", "momentum")
-            if key in self.flat
-        }
-        self._signal_abs = torch.zeros(len(params), dtype=p0.dtype, device=p0.device)
-        self.step_abs: Tensor | None = None
-        self.lazy: tuple | None = (
-            None  # what measuring the last step needs, until asked
-        )
 
-    @property
-    def signal_abs(self) -> Tensor:
-        """Σ|M_eff ∘ x| per layer of the last step; computed on first request
-        (from buffers that stay valid until the next step), so a step that is
-        not measured does not pay for it."""
-        if self.lazy is not None:
-            bias_correction1, lr, effective = self.lazy
-            # u · (1 − β₁ᵗ) = m / denom, from the buffers of the last step
-            magnitude = torch.div(self.flat["exp_avg"], self.denom, out=self.dir).abs_()
-            sums = (
-                self.segments.dots(magnitude, effective)
-                if effective is not None
-                else self.segments.sums(magnitude)
-            )
-            self._signal_abs = sums.div_(bias_correction1)
-            self.step_abs = self._signal_abs * lr
-            self.lazy = None
-        return self._signal_abs
+def _run_sums(xs: list[Tensor], runs: int) -> Tensor:
+    """Σ x over each run's slice of each tensor: float64, shape (runs, len(xs))."""
+    return torch.stack([x.reshape(runs, -1).sum(1, dtype=torch.float64) for x in xs], 1)
 
-    @signal_abs.setter
-    def signal_abs(self, value: Tensor) -> None:
-        self._signal_abs, self.lazy = value, None
 
-    def views(self, flat: Tensor) -> list[Tensor]:
-        return [
-            v.view_as(p)
-            for v, p in zip(flat.split(self.sizes), self.params, strict=True)
-        ]
-
-    def stats(self) -> dict[str, Tensor]:
-        """SPEC §1.7 per layer of this bucket, as tensors of one entry per layer."""
-        sizes = self.segments.lengths.to(self._signal_abs.dtype)
-        signal = self.signal_abs  # first: it may fill step_abs
-        mask, momentum = self.flat.get("mask"), self.flat.get("momentum")
-        if mask is None:
-            active = torch.ones_like(sizes)
-            neurons = self.rows_per_layer.to(sizes.dtype)
-        else:
-            active = self.segments.sums(mask) / sizes
-            row_any = torch.segment_reduce(mask, "max", lengths=self.row_lengths)
-            neurons = torch.segment_reduce(row_any, "sum", lengths=self.rows_per_layer)
-        if momentum is None:
-            active_momentum = mean_momentum = active
-        else:
-            active_momentum = (
-                self.segments.sums((momentum >= 0.5).to(momentum.dtype)) / sizes
-            )
-            mean_momentum = self.segments.sums(momentum) / sizes
-        return {
-            "update_abs_sum": signal,
-            "step_abs_sum": self.step_abs
-            if self.step_abs is not None
-            else torch.full_like(sizes, float("nan")),
-            "active_mask": active,
-            "active_momentum": active_momentum,
-            "mean_momentum": mean_momentum,
-            "active_neurons": neurons,
-            "neurons": self.rows_per_layer.to(sizes.dtype),
-        }
-
-    def layer_arrays(self) -> dict[str, list]:
-        """Per layer, numpy views of the flat buffers the fused kernels use."""
-        if self.arrays is None:
-            self.arrays = {
-                key: [kernels.array(v) for v in self.views(flat)]
-                for key, flat in self._named().items()
-            }
-        return self.arrays
-
-    def flat_arrays(self) -> dict[str, Any]:
-        """Numpy views of the whole flat buffers, and the layer lengths."""
-        if self.flat_np is None:
-            self.flat_np = {k: kernels.array(v) for k, v in self._named().items()}
-            self.flat_np["w"] = kernels.array(self.w)
-            self.flat_np["mu"] = kernels.array(self.mu)
-            self.flat_np["lengths"] = self.segments.lengths.cpu().numpy()
-        return self.flat_np
-
-    def _named(self) -> dict[str, Tensor]:
-        return {"d": self.d, "denom": self.denom, "work": self.work, **self.flat}
-
-    def gather(self, tensors: list[Tensor], views: list[Tensor], out: Tensor) -> Tensor:
-        """The tensors, flattened: copied into `out` (through its `views`), or
-        a view of the tensor itself when there is only one."""
-        if len(tensors) == 1:
-            return tensors[0].reshape(-1)
-        torch._foreach_copy_(views, tensors)
-        return out
+def _per_run(value: Any, n: int, name: str) -> list:
+    """`value` as a list of n values: one per run given, or one for all."""
+    if hasattr(value, "tolist"):  # a tensor or an array
+        value = value.tolist()
+    if isinstance(value, list | tuple):
+        _check(len(value) == n, f"len({name})", f"{n} (one per run)", len(value))
+        return list(value)
+    return [value] * n
 
 
 class _GMBase(Optimizer):
-    """What GMAdam and GradientMonitor share: param groups with GM
-    hyperparameters and a schedule, flat buckets, masks and measurements."""
+    """What GMAdam and GradientMonitor share: GM hyperparameters per param
+    group, the per-run schedule, the masks and the measurements."""
 
-    _state_keys: dict[str, float] = {}
+    _checks = GM_CHECKS  # the hyperparameters a param group has
+    _moments: tuple[str, ...] = ()  # the optimizer's state per parameter
 
     def __init__(self, params: Iterable, defaults: dict) -> None:
-        self._buckets: dict[int, tuple[tuple, list[_Bucket]]] = {}
+        self._last: dict[int, tuple] = {}  # what measuring the last step needs
         super().__init__(params, defaults)
 
-    # -- param groups -------------------------------------------------------
     def add_param_group(self, param_group: dict) -> None:
         super().add_param_group(param_group)
         group = self.param_groups[-1]
-        self._validate(group)
-        for p in group["params"]:
-            if p.is_complex():
-                raise ValueError(
-                    "params must be real tensors; complex parameters are not supported"
-                )
-        group.setdefault("gm_state", schedule.new_state(group["eta_start"]))
-        self._buckets.clear()
+        _validate(group, self._checks)
+        runs = {g["runs"] for g in self.param_groups}
+        _check(len(runs) == 1, "runs", "the same in every param group", sorted(runs))
+        fresh = [schedule.new_state(group["eta_start"], group["lam"])] * group["runs"]
+        group.setdefault("gm_state", [copy.deepcopy(st) for st in fresh])
 
-    def _validate(self, group: dict) -> None:
-        _validate_gm(group)
+    @property
+    def runs(self) -> int:
+        """S, the number of independent runs each parameter stacks."""
+        return self.param_groups[0]["runs"]
 
-    def _keys(self, group: dict) -> dict[str, float]:
-        keys = dict(self._state_keys)
-        if group["method"] != "wogm":
-            keys["mask"] = 1.0
-        if group["method"] in MOMENTUM_METHODS:
-            keys["momentum"] = float(group["mask_init"])
-        return keys
+    def run_state(self, run: int = 0, group: int = 0) -> dict:
+        """The schedule of one run of one param group: its λ now, η, η_start,
+        mask recomputations and λ updates (a live dict: read, do not write)."""
+        return self.param_groups[group]["gm_state"][run]
 
     def state_dict(self) -> dict[str, Any]:
         sd = super().state_dict()
@@ -319,73 +139,110 @@ class _GMBase(Optimizer):
             g["gm_state"] = copy.deepcopy(g["gm_state"])
         return sd
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        super().__setstate__(state)
-        self._buckets = {}
-
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
         super().load_state_dict(state_dict)
         for group in self.param_groups:
-            self._validate(group)
-        self._buckets.clear()
+            _validate(group, self._checks)
+        self._last.clear()
 
-    # -- the iteration-level schedule --------------------------------------
+    # -- the iteration-level schedule ----------------------------------------
     def end_iteration(
-        self, mean_reward: float | None = None, success: bool = False, steps: float = 1
+        self,
+        mean_reward: Any = None,
+        success: Any = False,
+        steps: Any = 1,
+        runs: Any = None,
     ) -> None:
-        """Tell the optimizer that a training iteration (an episode, a rollout)
-        ended: its mean reward per step, whether it succeeded, and (optional)
-        how many steps it had, which weights its reward in AM-WGM's window."""
-        if mean_reward is not None and not float("-inf") < float(mean_reward) < float(
-            "inf"
-        ):
-            _fail("mean_reward", "a finite number or None", mean_reward)
-        if not steps > 0:
-            _fail("steps", "a number > 0", steps)
-        for group in self.param_groups:
-            schedule.end_iteration(group, mean_reward, bool(success), float(steps))
+        """Tell the optimizer that a training iteration (an episode, a
+        rollout) ended: its mean reward per step, whether it succeeded, and
+        how many steps it had (which weights its reward in AM-WGM's window).
 
-    # -- buckets --------------------------------------------------------------
-    def _group_buckets(self, index: int, group: dict) -> list[_Bucket]:
-        live = [p for p in group["params"] if p.grad is not None]
-        key = tuple(id(p) for p in live)
-        cached = self._buckets.get(index)
-        if cached is not None and cached[0] == key:
-            return cached[1]
-        for p in live:
-            if p.grad.is_sparse:
-                raise ValueError(
-                    f"{type(self).__name__} does not support sparse gradients"
-                )
-        split: dict[tuple, list[Tensor]] = {}
-        for p in live:
-            split.setdefault(
-                (p.device, p.dtype, self.state[p].get("step", 0)), []
-            ).append(p)
-        keys = self._keys(group)
-        buckets = [_Bucket(ps, self.state, keys) for ps in split.values()]
-        self._buckets[index] = (key, buckets)
-        return buckets
+        `runs` says which runs ended an iteration (their indices; default
+        all); each other argument is one value for all of them or one value
+        per run named."""
+        S = self.runs
+        if runs is None:
+            index = list(range(S))
+        else:
+            runs = runs.tolist() if hasattr(runs, "tolist") else list(runs)
+            index = [int(r) for r in runs]
+            ok = all(0 <= k < S for k in index) and len(set(index)) == len(index)
+            _check(ok, "runs", f"distinct run indices in [0, {S})", runs)
+        n = len(index)
+        rewards = _per_run(mean_reward, n, "mean_reward")
+        successes = _per_run(success, n, "success")
+        lengths = _per_run(steps, n, "steps")
+        for r, s in zip(rewards, lengths, strict=True):
+            finite = r is None or float("-inf") < float(r) < float("inf")
+            _check(finite, "mean_reward", "a finite number or None", r)
+            _check(_number(s) and s > 0, "steps", "a number > 0", s)
+        for group in self.param_groups:
+            for k, r, ok, s in zip(index, rewards, successes, lengths, strict=True):
+                st = group["gm_state"][k]
+                schedule.end_iteration(st, group, r, bool(ok), float(s))
+
+    # -- the mask ------------------------------------------------------------
+    def _init_state(self, group: dict, params: list[Tensor]) -> list[dict]:
+        """The state of each parameter, made on its first step."""
+        states = []
+        for p in params:
+            st = self.state[p]
+            if not st:
+                st["step"] = 0
+                amsgrad = ("max_exp_avg_sq",) if group.get("amsgrad") else ()
+                for key in (*self._moments, *amsgrad):
+                    st[key] = torch.zeros_like(p, memory_format=torch.preserve_format)
+                if group["method"] != "wogm":
+                    st["mask"] = torch.ones_like(p, memory_format=torch.preserve_format)
+                if group["method"] in MOMENTUM_METHODS:
+                    st["momentum"] = torch.full_like(p, float(group["mask_init"]))
+            states.append(st)
+        return states
 
     def _mask(
-        self, group: dict, b: _Bucket, signal: Tensor | None, weights: Tensor | None
-    ) -> Tensor | None:
-        """Update the bucket's mask (and momentum) from `signal`, and return the
-        effective mask to multiply the signal with (None: no masking)."""
-        method = group["method"]
+        self, group: dict, states: list[dict], signal: Any, weights: list[Tensor]
+    ) -> list[Tensor] | None:
+        """Make the masks that are due from D(signal, W) and return the
+        effective masks M_eff (M, or M_ζ), or None where no run masks yet.
+        `signal` is a list of tensors, or a function that makes it (called
+        only when a mask is due)."""
+        method, S, sched = group["method"], group["runs"], group["gm_state"]
         if method == "wogm":
             return None
-        st = group["gm_state"]
-        if method in SCHEDULED_METHODS and not st["mask_due"]:
-            return b.flat["mask"] if st["recomputations"] else None
-        d = decision_matrix(signal, weights, group["decision"], out=b.d, scratch=b.work)
-        mu = segment_threshold(d, b.segments, group["threshold"])
-        mask = heaviside_mask(d, mu, group["lam"], b.segments, out=b.flat["mask"])
-        if method in SCHEDULED_METHODS:
-            return mask
-        momentum = b.flat["momentum"]
-        momentum.lerp_(mask, 1.0 - group["zeta"])  # ζ·M_ζ + (1−ζ)·M, exact at 0 and 1
-        return momentum
+        momentum = method in MOMENTUM_METHODS
+        due = [True] * S if momentum else [st["mask_due"] for st in sched]
+        held = [st["mask"] for st in states]
+        if any(due):
+            for st, now in zip(sched, due, strict=True):
+                if now and method == "u-wgm" and st["recomputations"] >= 1:
+                    st["lam"] = st["lam"] / 2
+            xs = signal() if callable(signal) else signal
+            d = masks.decision_matrix(
+                masks.flatten(xs), masks.flatten(weights), group["decision"]
+            ).to(torch.float64)  # exact; μ and the comparison are float64
+            lengths = masks.segment_lengths(tuple(w.numel() for w in weights), S)
+            lam = torch.tensor([st["lam"] for st in sched], dtype=torch.float64)
+            lam_mu = masks.thresholds(d, lengths, group["threshold"])
+            new = masks.heaviside_mask(
+                d, lam_mu.mul_(lam.repeat(len(weights))), lengths
+            )
+            if not all(due):  # only the due runs' masks change
+                keep = torch.tensor(due).repeat(len(weights))
+                keep = torch.repeat_interleave(keep, lengths, output_size=d.numel())
+                new = torch.where(keep, new, masks.flatten(held).bool())
+            torch._foreach_copy_(held, masks.unflatten(new, held))
+            if not momentum:
+                for st, now in zip(sched, due, strict=True):
+                    if now:
+                        st["mask_due"] = False
+                        st["recomputations"] += 1
+        if momentum:
+            momenta = [st["momentum"] for st in states]
+            torch._foreach_lerp_(momenta, held, 1.0 - group["zeta"])  # exact at 0, 1
+            return momenta
+        if not any(st["recomputations"] for st in sched):
+            return None  # no mask before η_start (every mask is still 1)
+        return held
 
     @torch.no_grad()
     def step(self, closure=None):  # noqa: ANN001 - torch's signature
@@ -396,92 +253,112 @@ class _GMBase(Optimizer):
             with torch.enable_grad():
                 loss = closure()
         for index, group in enumerate(self.param_groups):
-            due = self._begin_group(group)
-            for b in self._group_buckets(index, group):
-                self._step_bucket(group, b)
-            self._end_group(group, due)
+            params = [p for p in group["params"] if p.grad is not None]
+            if not params:
+                continue
+            if any(p.grad.is_sparse for p in params):
+                raise ValueError(
+                    f"{type(self).__name__} does not support sparse gradients"
+                )
+            states = self._init_state(group, params)
+            self._last[index] = (
+                params,
+                states,
+                *self._step_group(group, params, states),
+            )
         return loss
 
-    def _step_bucket(self, group: dict, b: _Bucket) -> None:
+    def _step_group(
+        self, group: dict, params: list[Tensor], states: list[dict]
+    ) -> tuple:
         raise NotImplementedError
 
-    def _begin_group(self, group: dict) -> bool:
-        """Before a group's step: U-WGM halves λ at each recomputation after the first."""
-        st = group["gm_state"]
-        due = group["method"] in SCHEDULED_METHODS and st["mask_due"]
-        if due and group["method"] == "u-wgm" and st["recomputations"] >= 1:
-            group["lam"] = group["lam"] / 2
-        return due
-
-    def _end_group(self, group: dict, due: bool) -> None:
-        if due:
-            group["gm_state"]["mask_due"] = False
-            group["gm_state"]["recomputations"] += 1
-
     # -- measurements ----------------------------------------------------------
-    def _layer_names(self) -> dict[Tensor, str]:
-        names = {}
-        for gi, group in enumerate(self.param_groups):
-            given = group.get("param_names")
-            for pi, p in enumerate(group["params"]):
-                names[p] = given[pi] if given else f"group{gi}.param{pi}"
-        return names
-
-    def _ordered_buckets(self) -> list[tuple[dict, _Bucket]]:
-        return [
-            (self.param_groups[index], b)
-            for index, (_, buckets) in sorted(self._buckets.items())
-            for b in buckets
-        ]
-
-    def update_abs_sum(self) -> Tensor:
-        """Σ|M_ζ ∘ u| of the last step, one entry per layer that stepped, in
-        `measurements()["layers"]` order; cheap enough to call at every step."""
-        parts = [b.signal_abs for _, b in self._ordered_buckets()]
-        return torch.cat(parts) if parts else torch.zeros(0)
-
     def layer_stats(self) -> dict[str, Tensor]:
-        """The per-layer measurements of `measurements()` as tensors (one entry
-        per layer that stepped, in the same order): a few tensor operations,
-        for trainers that record them often."""
-        parts = [b.stats() for _, b in self._ordered_buckets()]
+        """SPEC §1.7 of the last step per run and layer: float64 tensors of
+        shape (runs, layers), layers in `measurements()` order (every
+        parameter that stepped, group by group); see `measurements`."""
+        S, parts = self.runs, []
+        for index in sorted(self._last):
+            params, states, signal, dens, scales = self._last[index]
+            x = signal if dens is None else torch._foreach_div(signal, dens)
+            scale = torch.tensor(scales, dtype=torch.float64)
+            update = _run_sums(torch._foreach_abs(x), S) * scale
+            sizes = torch.tensor([p.numel() // S for p in params], dtype=torch.float64)
+            # a row (output neuron) of one run's layer: an index of its first dim
+            one_run = [p[0] if S > 1 else p for p in params]
+            rows = [q.shape[0] if q.dim() else 1 for q in one_run]
+            neurons = torch.tensor(rows, dtype=torch.float64).expand(S, -1).clone()
+            active, active_neurons = torch.ones_like(update), neurons
+            if "mask" in states[0]:
+                held = [st["mask"] for st in states]
+                active = _run_sums(held, S) / sizes
+                on = [
+                    (m.reshape(S, r, -1).amax(2) > 0)
+                    for m, r in zip(held, rows, strict=True)
+                ]
+                active_neurons = torch.stack(
+                    [a.sum(1, dtype=torch.float64) for a in on], 1
+                )
+            mean_momentum = active_momentum = active
+            if "momentum" in states[0]:
+                momenta = [st["momentum"] for st in states]
+                mean_momentum = _run_sums(momenta, S) / sizes
+                halves = [(m >= 0.5).to(m.dtype) for m in momenta]
+                active_momentum = _run_sums(halves, S) / sizes
+            parts.append(
+                dict(
+                    update_abs_sum=update,
+                    active_mask=active,
+                    active_momentum=active_momentum,
+                    mean_momentum=mean_momentum,
+                    active_neurons=active_neurons,
+                    neurons=neurons,
+                )
+            )
         if not parts:
             return {}
-        return {k: torch.cat([part[k] for part in parts]) for k in parts[0]}
+        return {k: torch.cat([part[k] for part in parts], 1) for k in parts[0]}
 
-    def measurements(self) -> dict[str, Any]:
-        """SPEC §1.7 after the last step, as plain numbers.
+    def update_abs_sum(self) -> Tensor:
+        """Σ|M_eff ∘ u| of the last step per run and layer, shape (runs, layers)."""
+        return self.layer_stats().get("update_abs_sum", torch.zeros(self.runs, 0))
 
-        Per layer: `update_abs_sum` Σ|M_ζ∘u| (the masked Adam direction, or the
-        masked gradient for placement="grad": the paper's "gradients
-        propagating"), `step_abs_sum` Σ|Δw| (that times lr; NaN for
-        GradientMonitor), `active_mask` (share of entries with M = 1),
+    def measurements(self, run: int = 0) -> dict[str, Any]:
+        """SPEC §1.7 after the last step, for one run, as plain numbers.
+
+        Per layer: `update_abs_sum` Σ|M_eff∘u| (the masked Adam direction, or
+        the masked gradient for placement="grad": the paper's "gradients
+        propagating"), `active_mask` (share of entries with M = 1),
         `active_momentum` (share with M_ζ ≥ 0.5; equals active_mask without a
-        momentum matrix), `mean_momentum` (mean of M_ζ: the share of the update
-        let through), `active_neurons`/`neurons` (rows with any M = 1; a row is
-        an output neuron of a weight matrix, or one entry of a bias).
+        momentum matrix), `mean_momentum` (mean of M_ζ: the share of the
+        update let through), `active_neurons`/`neurons` (rows with any M = 1;
+        a row is an output neuron of a weight matrix, or one entry of a bias).
         Also λ, η and the number of mask recomputations of each group.
         """
-        names = self._layer_names()
-        layers = []
-        for group, b in self._ordered_buckets():
-            stats = {k: v.tolist() for k, v in b.stats().items()}
-            for i, p in enumerate(b.params):
-                row = {"name": names[p], "numel": p.numel()}
+        _check(0 <= run < self.runs, "run", f"in [0, {self.runs})", run)
+        stats = {k: v[run].tolist() for k, v in self.layer_stats().items()}
+        layers, i = [], 0
+        for gi in sorted(self._last):
+            group = self.param_groups[gi]
+            names = group.get("param_names")
+            position = {id(q): j for j, q in enumerate(group["params"])}
+            for p in self._last[gi][0]:
+                pi = position[id(p)]
+                row = {
+                    "name": names[pi] if names else f"group{gi}.param{pi}",
+                    "numel": p.numel() // self.runs,
+                }
                 row.update({k: v[i] for k, v in stats.items()})
                 row["active_neurons"] = int(row["active_neurons"])
                 row["neurons"] = int(row["neurons"])
-                row["lam"] = float(group["lam"])
+                row["lam"] = group["gm_state"][run]["lam"]
                 layers.append(row)
+                i += 1
+        keys = ("lam", "eta", "recomputations", "lam_updates")
         groups = [
-            {
-                "lam": float(g["lam"]),
-                "eta": g["gm_state"]["eta"],
-                "eta_start": g["gm_state"]["start"],
-                "recomputations": g["gm_state"]["recomputations"],
-                "lam_updates": g["gm_state"]["lam_updates"],
-            }
-            for g in self.param_groups
+            {"eta_start": st["start"], **{k: st[k] for k in keys}}
+            for st in (g["gm_state"][run] for g in self.param_groups)
         ]
         return {
             "lam": groups[0]["lam"],
@@ -523,15 +400,20 @@ class GMAdam(_GMBase):
     note that a zeroed gradient does not freeze a weight under Adam, since
     its moments keep moving it.
 
-    The step is written exactly as ``torch.optim.Adam`` writes it, so with
-    λ = 0 (M = 1) and ``mask_init=1`` every method is bit for bit Adam.  (On
-    few large layers with λ > 0, Adam's moments run inside the fused kernel,
-    whose √ rounds correctly where torch's does not: that step agrees with
-    the eager one to float rounding; ``kernels.FUSED_ADAM = False`` restores
-    torch's moments.)  D is
-    computed from m_t/(√v̂_t + ε), which is u_t times the positive bias
-    correction (1 − β₁ᵗ); the mean or a percentile threshold does not see a
-    common positive factor, so the mask is that of the formula above.
+    The threshold (`gmrl_lite.masks`): μ of a run is one float64 mean (or
+    percentile) over that run's slice of the layer, and D is compared with
+    λμ in float64.  Adam's arithmetic is `torch.optim.Adam`'s, op for op
+    (``foreach``), and the step is ``W ← W − lr/(1−β₁ᵗ) · (M_eff ∘ m) /
+    (√v̂ + ε)``: with λ = 0 (M = 1) and ``mask_init=1`` every method is bit
+    for bit ``torch.optim.Adam``, whatever its Adam options.
+
+    **Many runs**: with ``runs=S`` each parameter stacks S independent runs
+    along its first dimension (e.g. S seeds of one network as one batched
+    network).  Each run has its own μ, mask, M_ζ, λ and schedule; Adam's
+    arithmetic is elementwise, so (on one torch thread) every run's weights,
+    masks and λ are bit for bit those of S separate optimizers fed the same
+    gradients.  `end_iteration(..., runs=...)` tells which runs ended an
+    iteration; `measurements(run)` and `layer_stats()` are per run.
 
     η, the iteration count, advances only through :meth:`end_iteration`,
     which the trainer calls at the end of each episode or rollout.
@@ -550,9 +432,23 @@ class GMAdam(_GMBase):
         decision: ``"u/w"``, ``"w/u"`` or ``"u*w"``.
         threshold: ``"mean"`` or a percentile in [0, 100].
         rule: AM-WGM rule, ``"improvement"`` (default: sign-safe) or ``"paper"``.
+        runs: S ≥ 1, the independent runs every parameter stacks (dim 0).
         **adam_kwargs: ``betas``, ``eps``, ``weight_decay`` (L2, as Adam),
             ``amsgrad``, ``maximize``.
+
+    Example:
+        >>> import torch
+        >>> from gmrl_lite import GMAdam
+        >>> w = torch.nn.Parameter(torch.randn(3, 4, 5))  # 3 runs of a 4×5 layer
+        >>> opt = GMAdam([w], lr=1e-2, method="m-wgm", runs=3)
+        >>> w.pow(2).sum().backward(); opt.step()
+        >>> opt.end_iteration(mean_reward=[1.0, 0.5], runs=[0, 2])
+        >>> [opt.run_state(k)["eta"] for k in range(3)]
+        [1, 0, 1]
     """
+
+    _checks = {**GM_CHECKS, **ADAM_CHECKS}
+    _moments = ("exp_avg", "exp_avg_sq")
 
     def __init__(
         self,
@@ -569,6 +465,7 @@ class GMAdam(_GMBase):
         decision: str = "u/w",
         threshold: str | float = "mean",
         rule: str = "improvement",
+        runs: int = 1,
         **adam_kwargs: Any,
     ) -> None:
         unknown = sorted(set(adam_kwargs) - set(ADAM_KWARGS))
@@ -577,246 +474,76 @@ class GMAdam(_GMBase):
                 f"unknown argument {unknown[0]!r}: GMAdam takes, besides its GM "
                 f"arguments, the Adam arguments {sorted(ADAM_KWARGS)}"
             )
-        if isinstance(lr, Tensor):
-            lr = float(lr)
-        defaults = dict(
-            lr=lr,
-            method=method,
-            lam=lam,
-            zeta=zeta,
-            alpha=alpha,
-            eta_start=eta_start,
-            eta_repeat=eta_repeat,
-            mask_init=mask_init,
-            placement=placement,
-            decision=decision,
-            threshold=threshold,
-            rule=rule,
-            **{**ADAM_KWARGS, **adam_kwargs},
-        )
+        lr = float(lr) if isinstance(lr, Tensor) else lr
+        gm = {k: v for k, v in locals().items() if k in GM_CHECKS}
+        defaults = dict(lr=lr, **gm, **{**ADAM_KWARGS, **adam_kwargs})
         if isinstance(defaults["betas"], list):
             defaults["betas"] = tuple(defaults["betas"])
         super().__init__(params, defaults)
 
-    def _validate(self, group: dict) -> None:
-        _validate_gm(group)
-        _validate_adam(group)
-
-    def _keys(self, group: dict) -> dict[str, float]:
-        keys = {"exp_avg": 0.0, "exp_avg_sq": 0.0}
-        if group["amsgrad"]:
-            keys["max_exp_avg_sq"] = 0.0
-        return {**keys, **super()._keys(group)}
-
-    def _step_bucket(self, group: dict, b: _Bucket) -> None:
+    def _step_group(
+        self, group: dict, params: list[Tensor], states: list[dict]
+    ) -> tuple:
+        """The masked Adam step of one group; returns what measuring it
+        needs: the signal, its divisors (or None) and scales per layer."""
         beta1, beta2 = group["betas"]
-        lr = float(group["lr"])
-        method, placement = group["method"], group["placement"]
-        st = group["gm_state"]
-        # few large layers: read grads and weights where they are (no gather)
-        in_place = b.segments.loop and placement == "update"
-        grads = [p.grad for p in b.params]
-        w = None  # the weights, flat, once gathered
-        if in_place:
-            g: Tensor | list[Tensor] = grads
-            if group["maximize"]:
-                g = torch._foreach_neg(g)
-            if group["weight_decay"]:
-                g = torch._foreach_add(g, b.params, alpha=group["weight_decay"])
-        else:
-            g = b.gather(grads, b.g_views, b.g)
-            if group["maximize"]:
-                g = torch.neg(g, out=b.g)
-            if group["weight_decay"]:
-                w = b.gather(b.params, b.w_views, b.w)
-                g = torch.add(g, w, alpha=group["weight_decay"], out=b.g)
+        lr, placement = group["lr"], group["placement"]
+        grads = [p.grad for p in params]
+        if group["maximize"]:
+            grads = torch._foreach_neg(grads)
+        if group["weight_decay"] != 0:
+            grads = torch._foreach_add(grads, params, alpha=group["weight_decay"])
+        signal = None
         if placement == "grad":
-            w = b.gather(b.params, b.w_views, b.w) if method != "wogm" else None
-            effective = self._mask(group, b, g, w)
+            effective = self._mask(group, states, grads, params)
             if effective is not None:
-                g = torch.mul(g, effective, out=b.g)
-            b.signal_abs = b.segments.abs_sums(g)
+                grads = torch._foreach_mul(grads, effective)
+            signal = grads
 
-        fresh = method in MOMENTUM_METHODS or st["mask_due"]
-        masked = method != "wogm" and (fresh or st["recomputations"])
-        layered = (  # few large layers, mean threshold: the per-layer kernels
-            masked
-            and in_place
-            and group["threshold"] == "mean"
-            and kernels.applies(b.params, kernels.MIN_LAYER)
-        )
-        # a fresh mask with λ > 0: Adam's moments too in one kernel pass, whose
-        # √ is correctly rounded (λ = 0 stays torch's Adam, bit for bit)
-        fused = (
-            layered
-            and fresh
-            and float(group["lam"]) > 0
-            and not group["amsgrad"]
-            and kernels.FUSED_ADAM
-            and kernels.applies(g)
-        )
-
-        # Adam, written as torch.optim.Adam writes it (bit for bit at M = 1)
-        b.step += 1
-        for state in b.states:
-            state["step"] = b.step
-        exp_avg, exp_avg_sq = b.flat["exp_avg"], b.flat["exp_avg_sq"]
-        # fused: m, v and the denominator are made in layer_fused_decide, below
-        if not fused and in_place:
-            torch._foreach_lerp_(b.exp_avg_views, g, 1 - beta1)
-            exp_avg_sq.mul_(beta2)
-            torch._foreach_addcmul_(b.exp_avg_sq_views, g, g, value=1 - beta2)
-        elif not fused:
-            exp_avg.lerp_(g, 1 - beta1)
-            exp_avg_sq.mul_(beta2).addcmul_(g, g, value=1 - beta2)
-        bias_correction1 = 1 - beta1**b.step
-        bias_correction2 = 1 - beta2**b.step
-        step_size = lr / bias_correction1
+        # Adam, as torch.optim.Adam (foreach) writes it
+        for st in states:
+            st["step"] += 1
+        bias_correction1 = [1 - beta1 ** st["step"] for st in states]
+        bias_correction2 = [1 - beta2 ** st["step"] for st in states]
+        exp_avgs = [st["exp_avg"] for st in states]
+        exp_avg_sqs = [st["exp_avg_sq"] for st in states]
+        torch._foreach_lerp_(exp_avgs, grads, 1 - beta1)
+        torch._foreach_mul_(exp_avg_sqs, beta2)
+        torch._foreach_addcmul_(exp_avg_sqs, grads, grads, 1 - beta2)
         if group["amsgrad"]:
-            torch.maximum(
-                b.flat["max_exp_avg_sq"], exp_avg_sq, out=b.flat["max_exp_avg_sq"]
-            )
-            exp_avg_sq = b.flat["max_exp_avg_sq"]
-        if not fused:
-            torch.sqrt(exp_avg_sq, out=b.denom)  # √v̂ · √(1−β₂ᵗ); finished below
-        if layered:  # the kernels finish the denominator and step the weights
-            effective = self._layer_kernel_step(
-                group, b, fresh, bias_correction2**0.5, -step_size, g if fused else None
-            )
-            b.lazy = (bias_correction1, lr, effective)
-            return
-        b.denom.div_(bias_correction2**0.5).add_(group["eps"])
-        if placement == "grad":
-            b.step_abs = b.segments.abs_sums(
-                torch.div(exp_avg, b.denom, out=b.dir)
-            ).mul_(step_size)
-            torch._foreach_addcdiv_(
-                b.params, b.exp_avg_views, b.denom_views, -step_size
-            )
-            return
-        if not masked:
-            b.lazy = (bias_correction1, lr, None)  # no mask (yet): the Adam step
-            numerator = b.exp_avg_views
-        elif fresh and kernels.applies([b.work]):
-            w = b.gather(b.params, b.w_views, b.w) if w is None else w
-            effective = self._flat_kernel_mask(group, b, w)  # and b.work = M_eff ∘ m
-            b.lazy = (bias_correction1, lr, effective)
-            numerator = b.work_views
+            max_sqs = [st["max_exp_avg_sq"] for st in states]
+            torch._foreach_maximum_(max_sqs, exp_avg_sqs)
+            denom = torch._foreach_sqrt(max_sqs)
         else:
-            direction = torch.div(exp_avg, b.denom, out=b.dir) if fresh else None
-            if fresh and w is None:
-                w = b.gather(b.params, b.w_views, b.w)
-            effective = self._mask(group, b, direction, w)
-            b.lazy = (bias_correction1, lr, effective)
-            torch.mul(exp_avg, effective, out=b.work)
-            numerator = b.work_views
+            denom = torch._foreach_sqrt(exp_avg_sqs)
+        torch._foreach_div_(denom, [bc**0.5 for bc in bias_correction2])
+        torch._foreach_add_(denom, group["eps"])
+        step_size = [lr / bc for bc in bias_correction1]
+
+        numerator = exp_avgs
+        if placement == "update":
+
+            def update() -> list[Tensor]:  # u = m̂ / (√v̂ + ε)
+                u = torch._foreach_div(exp_avgs, denom)
+                torch._foreach_div_(u, bias_correction1)
+                return u
+
+            effective = self._mask(group, states, update, params)
+            if effective is not None:
+                numerator = torch._foreach_mul(exp_avgs, effective)
         # W ← W − lr/(1 − β₁ᵗ) · (M_eff ∘ m) / (√v̂ + ε)  =  W − lr · M_eff ∘ u
-        torch._foreach_addcdiv_(b.params, numerator, b.denom_views, -step_size)
+        torch._foreach_addcdiv_(params, numerator, denom, [-s for s in step_size])
+        if signal is None:  # measured on request: Σ|M_eff ∘ m / denom| / (1 − β₁ᵗ)
+            return numerator, denom, [1 / bc for bc in bias_correction1]
+        return signal, None, [1.0] * len(params)
 
-    def _flat_kernel_mask(self, group: dict, b: _Bucket, w: Tensor) -> Tensor:
-        """A fresh mask (and M_ζ) over the bucket's flat buffers from the flat
-        weights W, and b.work = M_eff ∘ m, by the kernels: the numbers of `_mask`."""
-        a = b.flat_arrays()
-        momentum = group["method"] in MOMENTUM_METHODS
-        w_np = a["w"] if w is b.w else kernels.array(w)
-        if group["threshold"] == "mean" and not b.segments.loop:
-            kernels.flat_mask(
-                a["exp_avg"],
-                a["denom"],
-                w_np,
-                group["decision"],
-                DIV_EPS,
-                a["lengths"],
-                float(group["lam"]),
-                a["mask"],
-                a["momentum"] if momentum else None,
-                1.0 - group["zeta"],
-                a["work"],
-                a["d"],
-                a["mu"],
-            )
-            return b.flat["momentum"] if momentum else b.flat["mask"]
-        kernels.decide(
-            a["exp_avg"], a["denom"], w_np, group["decision"], DIV_EPS, a["d"]
-        )
-        # one large layer's mean, or a percentile: torch's
-        thr = segment_threshold(b.d, b.segments, group["threshold"]).mul(group["lam"])
-        kernels.masked_numerator(
-            a["d"],
-            kernels.array(thr),
-            a["lengths"],
-            a["mask"],
-            a["momentum"] if momentum else None,
-            1.0 - group["zeta"],
-            a["exp_avg"],
-            a["work"],
-        )
-        return b.flat["momentum"] if momentum else b.flat["mask"]
 
-    def _layer_kernel_step(
-        self,
-        group: dict,
-        b: _Bucket,
-        fresh: bool,
-        bias_correction2_sqrt: float,
-        neg_step: float,
-        grads: list[Tensor] | None = None,
-    ) -> Tensor:
-        """The masked step of each large layer by the kernels (kernels.py):
-        b.denom holds √v on entry and the finished denominator after.  If
-        FRESH, recompute the mask (and M_ζ) with the mean threshold; else
-        step with the held mask.  With GRADS, Adam's moments are not yet
-        updated and b.denom holds nothing: `layer_fused_decide` does both.
-        Returns the effective mask."""
-        a = b.layer_arrays()
-        weights = [kernels.array(p) for p in b.params]
-        eps, decision = group["eps"], group["decision"]
-        if not fresh:  # F-/U-WGM between recomputations
-            for i, w in enumerate(weights):
-                kernels.layer_held_step(
-                    a["mask"][i],
-                    a["exp_avg"][i],
-                    a["denom"][i],
-                    w,
-                    bias_correction2_sqrt,
-                    eps,
-                    neg_step,
-                )
-            return b.flat["mask"]
-        momentum = a.get("momentum") if group["method"] in MOMENTUM_METHODS else None
-        lam = float(group["lam"])
-        for i, (w, size) in enumerate(zip(weights, b.sizes, strict=True)):
-            m, den = a["exp_avg"][i], a["denom"][i]
-            if grads is None:
-                total = kernels.layer_decide(
-                    m, den, w, bias_correction2_sqrt, eps, decision, DIV_EPS
-                )
-            else:
-                total = kernels.layer_fused_decide(
-                    kernels.array(grads[i]),
-                    m,
-                    a["exp_avg_sq"][i],
-                    den,
-                    w,
-                    group["betas"],
-                    bias_correction2_sqrt,
-                    eps,
-                    decision,
-                    DIV_EPS,
-                )
-            kernels.layer_masked_step(
-                m,
-                den,
-                w,
-                a["mask"][i],
-                None if momentum is None else momentum[i],
-                lam * (total / size if size else 0.0),
-                1.0 - group["zeta"],
-                decision,
-                DIV_EPS,
-                neg_step,
-            )
-        return b.flat["momentum"] if momentum is not None else b.flat["mask"]
+GM_DEFAULTS = {
+    k: v.default
+    for k, v in inspect.signature(GMAdam).parameters.items()
+    if k in GM_CHECKS and k != "placement"
+}
+"""GMAdam's GM arguments and their defaults (GradientMonitor's too)."""
 
 
 class GradientMonitor(_GMBase):
@@ -825,9 +552,9 @@ class GradientMonitor(_GMBase):
     Call :meth:`step` after ``loss.backward()`` and before the optimizer's
     own ``step()``; call :meth:`end_iteration` at the end of each episode or
     rollout.  The mask is computed from the gradient (D = |g/W| by default)
-    with the same schedules as GMAdam (``placement="grad"``).  The monitor
-    changes no weight itself; with a momentum optimizer (Adam, SGD with
-    momentum) a masked-out weight still moves with its moments.
+    with the same schedules and code as GMAdam (``placement="grad"``).  The
+    monitor changes no weight itself; with a momentum optimizer (Adam, SGD
+    with momentum) a masked-out weight still moves with its moments.
 
     Example:
         >>> import torch
@@ -841,45 +568,28 @@ class GradientMonitor(_GMBase):
         True
     """
 
-    def __init__(
-        self,
-        params: Iterable,
-        method: str = "m-wgm",
-        lam: float = 0.5,
-        zeta: float = 0.999,
-        alpha: float = 0.001,
-        eta_start: int | str = 0,
-        eta_repeat: int = 1,
-        mask_init: float = 1.0,
-        decision: str = "u/w",
-        threshold: str | float = "mean",
-        rule: str = "improvement",
-    ) -> None:
-        defaults = dict(
-            lr=0.0,  # unused; lets torch's lr schedulers attach without error
-            method=method,
-            lam=lam,
-            zeta=zeta,
-            alpha=alpha,
-            eta_start=eta_start,
-            eta_repeat=eta_repeat,
-            mask_init=mask_init,
-            placement="grad",
-            decision=decision,
-            threshold=threshold,
-            rule=rule,
+    def __init__(self, params: Iterable, **gm_kwargs: Any) -> None:
+        """`gm_kwargs`: GMAdam's GM arguments, with their defaults (the
+        placement is "grad")."""
+        unknown = sorted(set(gm_kwargs) - set(GM_DEFAULTS) - {"placement"})
+        _check(not unknown, "an argument", f"one of {sorted(GM_DEFAULTS)}", unknown)
+        _check(
+            gm_kwargs.get("placement", "grad") == "grad",
+            "placement",
+            "'grad'",
+            gm_kwargs.get("placement"),
         )
+        # lr is unused; it lets torch's lr schedulers attach without error
+        defaults = dict(lr=0.0, **{**GM_DEFAULTS, **gm_kwargs, "placement": "grad"})
         super().__init__(params, defaults)
 
-    def _step_bucket(self, group: dict, b: _Bucket) -> None:
-        """Mask the gradients of the bucket's parameters in place."""
-        grads = [p.grad for p in b.params]
-        g = b.gather(grads, b.g_views, b.g)
-        effective = self._mask(group, b, g, b.gather(b.params, b.w_views, b.w))
-        magnitude = torch.abs(g, out=b.work)
-        if effective is None:
-            b.signal_abs = b.segments.sums(magnitude)
-            return
-        b.signal_abs = b.segments.dots(magnitude, effective)
-        key = "momentum" if effective is b.flat.get("momentum") else "mask"
-        torch._foreach_mul_(grads, b.effective_views[key])
+    def _step_group(
+        self, group: dict, params: list[Tensor], states: list[dict]
+    ) -> tuple:
+        """Mask the gradients of the group's parameters in place."""
+        grads = [p.grad for p in params]
+        effective = self._mask(group, states, grads, params)
+        if effective is not None:
+            torch._foreach_mul_(grads, effective)
+        kept = torch._foreach_abs(grads)  # |M_eff ∘ g|, kept for the measurements
+        return kept, None, [1.0] * len(params)

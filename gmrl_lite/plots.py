@@ -274,8 +274,8 @@ LIVE_PANELS = {
 def schedule_points(result: object) -> list[int]:
     """The training episodes at which a run's schedule fired (F-/U-WGM mask
     recomputations, AM-WGM λ changes): η_start + k·η_repeat up to the end."""
-    group = result.trainer.opts[0].param_groups[0]  # type: ignore[attr-defined]
-    start = group["gm_state"]["start"]
+    opt = result.trainer.opts[0]  # type: ignore[attr-defined]
+    group, start = opt.param_groups[0], opt.run_state()["start"]
     if start is None or group["method"] in ("wogm", "m-wgm"):
         return []
     return list(range(int(start), result.config.episodes + 1, group["eta_repeat"]))  # type: ignore[attr-defined]

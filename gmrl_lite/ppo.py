@@ -1025,7 +1025,7 @@ class Trainer:
             "final_eval_std": final["eval_std"],
             "best_eval_return": max(e["eval_return"] for e in self.evals),
             "training_episodes": len(returns),
-            "final_lam": float(opt.param_groups[0]["lam"]),
+            "final_lam": opt.run_state()["lam"],
         }
 
     def _update(

@@ -95,8 +95,8 @@ class GMCallback(BaseCallback):
         opt.end_iteration(mean_reward=mean, steps=self._steps)
         self.history.append(
             (
-                opt.param_groups[0]["gm_state"]["eta"],
-                float(opt.param_groups[0]["lam"]),
+                opt.run_state()["eta"],
+                opt.run_state()["lam"],
                 mean,
             )
         )

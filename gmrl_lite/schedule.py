@@ -2,8 +2,9 @@
 
 The optimizer step knows nothing of episodes (SPEC §1.6). The trainer tells
 the optimizer that an iteration (an episode, a rollout) ended; the functions
-here turn that into a schedule.  The schedule's state is a plain dict kept in
-each param group (`group["gm_state"]`), so `state_dict()` carries it.
+here turn that into a schedule.  The schedule's state is a plain dict per run
+(λ, η and the rest), kept in each param group (`group["gm_state"]`, a list of
+one dict per run), so `state_dict()` carries it.
 
 η counts finished iterations: it is 0 before the first one ends.  An
 iteration η is a *schedule point* when η ≥ η_start and
@@ -25,20 +26,12 @@ RULES = ("improvement", "paper")
 RATIO_EPS = 1e-12
 
 
-def new_state(eta_start: int | str) -> dict:
-    """The schedule state of a param group before any iteration ended."""
+def new_state(eta_start: int | str, lam: float) -> dict:
+    """The schedule state of one run before any iteration ended."""
     start = None if eta_start == "first_success" else int(eta_start)
-    return {
-        "eta": 0,
-        "start": start,
-        "mask_due": start == 0,
-        "recomputations": 0,
-        "window_reward": 0.0,
-        "window_steps": 0.0,
-        "r_old": None,
-        "phi_old": None,
-        "lam_updates": 0,
-    }
+    counts = dict(eta=0, recomputations=0, lam_updates=0)
+    window = dict(window_reward=0.0, window_steps=0.0, r_old=None, phi_old=None)
+    return dict(lam=float(lam), start=start, mask_due=start == 0, **counts, **window)
 
 
 def is_point(eta: int, start: int | None, repeat: int) -> bool:
@@ -55,12 +48,7 @@ def safe_ratio(a: float, b: float) -> float:
 
 
 def adapt_lambda(
-    lam: float,
-    r_new: float,
-    r_old: float,
-    phi_old: float,
-    alpha: float,
-    rule: str,
+    lam: float, r_new: float, r_old: float, phi_old: float, alpha: float, rule: str
 ) -> tuple[float, float]:
     """One AM-WGM update of λ; returns (λ, φ_new).
 
@@ -83,10 +71,10 @@ def adapt_lambda(
 
 
 def end_iteration(
-    group: dict, mean_reward: float | None, success: bool, steps: float
+    st: dict, group: dict, mean_reward: float | None, success: bool, steps: float
 ) -> None:
-    """Advance the schedule of one param group by one finished iteration."""
-    st = group["gm_state"]
+    """Advance the schedule `st` of one run, with the hyperparameters of its
+    param group, by one finished iteration."""
     method = group["method"]
     st["eta"] += 1
     if mean_reward is not None:
@@ -109,13 +97,9 @@ def end_iteration(
         if st["r_old"] is None:  # the first point only sets the reference
             st["r_old"], st["phi_old"] = r_new, 1.0
             return
-        group["lam"], st["phi_old"] = adapt_lambda(
-            group["lam"],
-            r_new,
-            st["r_old"],
-            st["phi_old"],
-            group["alpha"],
-            group["rule"],
+        old, alpha, rule = st["r_old"], group["alpha"], group["rule"]
+        st["lam"], st["phi_old"] = adapt_lambda(
+            st["lam"], r_new, old, st["phi_old"], alpha, rule
         )
         st["r_old"] = r_new
         st["lam_updates"] += 1

@@ -122,9 +122,7 @@ def test_a_run_records_its_tables(method):
         assert (layers.active_mask == 1).all()
     # η counts training episodes, in both robots' optimizers
     tr = result.trainer
-    assert all(
-        o.param_groups[0]["gm_state"]["eta"] == TINY["episodes"] for o in tr.opts
-    )
+    assert all(o.run_state()["eta"] == TINY["episodes"] for o in tr.opts)
     assert result.summary["optimal_task_time"] > 0
 
 
@@ -149,7 +147,7 @@ def test_am_wgm_hears_each_episodes_mean_reward():
     )
     lam = result.episodes[result.episodes.phase == "train"].lam_scara.to_numpy()
     assert len(set(np.round(lam, 6))) > 1  # λ moved with the rewards
-    assert result.trainer.opts[0].param_groups[0]["gm_state"]["lam_updates"] >= 2
+    assert result.trainer.opts[0].run_state()["lam_updates"] >= 2
 
 
 def test_same_seed_same_tables():

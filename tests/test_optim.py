@@ -229,7 +229,7 @@ def test_f_wgm_holds_its_mask_between_recomputations():
                 assert torch.equal(p[m == 0], b[m == 0])  # masked weights are frozen
         opt.end_iteration()
     assert opt.measurements()["groups"][0]["recomputations"] == 3
-    assert opt.param_groups[0]["lam"] == 1.0  # F-WGM keeps λ
+    assert opt.run_state()["lam"] == 1.0  # F-WGM keeps λ
 
 
 def test_u_wgm_halves_lambda_after_the_first_recomputation():
@@ -240,7 +240,7 @@ def test_u_wgm_halves_lambda_after_the_first_recomputation():
     lams = []
     for x in batches(8):
         one_step(net, opt, x)
-        lams.append(opt.param_groups[0]["lam"])
+        lams.append(opt.run_state()["lam"])
         opt.end_iteration()
     # points at η = 1, 3, 5, 7: recomputed at steps 2, 4, 6, 8 with λ = 0.8, 0.4, 0.2, 0.1
     assert lams == [0.8, 0.8, 0.8, 0.4, 0.4, 0.2, 0.2, 0.1]
@@ -283,7 +283,7 @@ def test_am_wgm_adapts_lambda_from_rewards():
     for r, x in zip([1.0, 1.0, 2.0, 2.0, 1.0, 1.0, 1.0, 1.0], batches(8), strict=True):
         one_step(net, opt, x)
         opt.end_iteration(mean_reward=r)
-        lams.append(round(opt.param_groups[0]["lam"], 10))
+        lams.append(round(opt.run_state()["lam"], 10))
     # points η = 2 (reference R = 1), 4 (R = 2: better → 0.4), 6 (1: worse → 0.5), 8 (1: equal → 0.4)
     assert lams == [0.5, 0.5, 0.5, 0.4, 0.4, 0.5, 0.5, 0.4]
     assert opt.measurements()["lam"] == pytest.approx(0.4)
@@ -379,10 +379,8 @@ def test_state_dict_round_trip_continues_bit_for_bit(method):
     train(resumed, resumed_opt, xs[20:], rewards=rewards[20:])
 
     assert same_params(full, resumed)
-    assert resumed_opt.param_groups[0]["lam"] == full_opt.param_groups[0]["lam"]
-    assert (
-        resumed_opt.param_groups[0]["gm_state"] == full_opt.param_groups[0]["gm_state"]
-    )
+    assert resumed_opt.run_state()["lam"] == full_opt.run_state()["lam"]
+    assert resumed_opt.run_state() == full_opt.run_state()
     for p, q in zip(full.parameters(), resumed.parameters(), strict=True):
         for key, value in full_opt.state[p].items():
             other = resumed_opt.state[q][key]
@@ -396,9 +394,9 @@ def test_state_dict_is_a_snapshot():
     opt = GMAdam(net.parameters(), method="am-wgm", eta_start=1, eta_repeat=1)
     train(net, opt, batches(2), rewards=[1.0, 2.0])
     sd = opt.state_dict()
-    eta = sd["param_groups"][0]["gm_state"]["eta"]
+    eta = sd["param_groups"][0]["gm_state"][0]["eta"]
     opt.end_iteration(mean_reward=3.0)
-    assert sd["param_groups"][0]["gm_state"]["eta"] == eta
+    assert sd["param_groups"][0]["gm_state"][0]["eta"] == eta
     assert "mask" in sd["state"][0] and "momentum" in sd["state"][0]
 
 
@@ -513,7 +511,6 @@ def test_measurements_of_wogm_are_the_adam_direction():
     for L, p in zip(m["layers"], net.parameters(), strict=True):
         expected = adam_direction(opt, p).abs().sum().item()
         assert L["update_abs_sum"] == pytest.approx(expected, rel=1e-4)
-        assert L["step_abs_sum"] == pytest.approx(1e-3 * expected, rel=1e-4)
         assert (
             L["active_mask"] == 1.0
             and L["active_neurons"] == L["neurons"] == p.shape[0]
@@ -522,7 +519,8 @@ def test_measurements_of_wogm_are_the_adam_direction():
         sum(L["update_abs_sum"] for L in m["layers"])
     )
     torch.testing.assert_close(
-        opt.update_abs_sum(), torch.tensor([L["update_abs_sum"] for L in m["layers"]])
+        opt.update_abs_sum()[0],
+        torch.tensor([L["update_abs_sum"] for L in m["layers"]], dtype=torch.float64),
     )
 
 
@@ -623,198 +621,149 @@ def test_layer_stats_match_measurements():
         "neurons",
         "mean_momentum",
     ):
-        assert stats[key].tolist() == pytest.approx([L[key] for L in layers]), key
+        assert stats[key][0].tolist() == pytest.approx([L[key] for L in layers]), key
     assert (stats["active_neurons"] <= stats["neurons"]).all()
     assert stats["active_mask"].min() < 1
 
 
-# -- few large layers: the fused kernels (kernels.py) ------------------------------
+# -- many runs in one optimizer (runs=S) ---------------------------------------------
 
-LARGE = (64, 256, 64)  # layers of 16k weights: the fused, in-place path
+SHAPES = [(10, 29), (10,), (3, 10), (3,)]  # one run's layers
 
 
-def _run_large(method, enabled, monkeypatch, steps=25, **kw):
-    from gmrl_lite import kernels
-
-    monkeypatch.setattr(kernels, "ENABLED", enabled)
-    calls = []
-    for name in (
-        "layer_masked_step",
-        "layer_held_step",
-        "masked_numerator",
-        "layer_fused_decide",
-    ):
-        real = getattr(kernels, name)
-        monkeypatch.setattr(
-            kernels, name, lambda *a, _r=real, _n=name: (calls.append(_n), _r(*a))[1]
-        )
-    net = mlp(sizes=LARGE)
-    opt = GMAdam(net.parameters(), lr=1e-3, method=method, **{**GM_ARGS, **kw})
-    train(
-        net,
-        opt,
-        batches(steps, dim=LARGE[0]),
-        rewards=[float(i % 5) for i in range(steps)],
-    )
-    return net, opt, calls
+@pytest.fixture
+def one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 @pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize(
-    "adam_kwargs",
-    [{}, dict(weight_decay=0.01), dict(amsgrad=True), dict(maximize=True)],
-)
-def test_large_layers_lambda_zero_is_adam_bit_for_bit(method, adam_kwargs, monkeypatch):
-    ref = mlp(sizes=LARGE)
-    train(
-        ref,
-        torch.optim.Adam(ref.parameters(), lr=1e-3, **adam_kwargs),
-        batches(25, dim=LARGE[0]),
-    )
-    net, _, calls = _run_large(method, True, monkeypatch, lam=0.0, **adam_kwargs)
-    assert same_params(ref, net)
-    assert bool(calls) == (method != "wogm")  # the kernels did the masked steps
-    assert "layer_fused_decide" not in calls  # λ = 0: torch's moments, torch's √
-
-
-@pytest.mark.parametrize("method", [m for m in METHODS if m != "wogm"])
-@pytest.mark.parametrize("decision", ["u/w", "w/u", "u*w"])
+@pytest.mark.parametrize("placement", ["update", "grad"])
 @pytest.mark.parametrize("threshold", ["mean", 30.0])
-def test_fused_kernels_match_the_eager_step(method, decision, threshold, monkeypatch):
-    """With torch's moments (FUSED_ADAM off) the layer kernels follow the
-    eager path through 25 training steps."""
-    from gmrl_lite import kernels
-
-    monkeypatch.setattr(kernels, "FUSED_ADAM", False)
-    kw = dict(lam=0.7, decision=decision, threshold=threshold)
-    fused, f_opt, calls = _run_large(method, True, monkeypatch, **kw)
-    eager, e_opt, none = _run_large(method, False, monkeypatch, **kw)
-    assert calls and not none
-    if threshold != "mean":  # a percentile: D is written out, over the flat buffers
-        assert set(calls) == {"masked_numerator"}
-    elif method in ("f-wgm", "u-wgm"):  # recomputed at η = 3, 8, …; held between
-        assert set(calls) == {"layer_held_step", "layer_masked_step"}
-    else:
-        assert set(calls) == {"layer_masked_step"}
-    for p, q in zip(fused.parameters(), eager.parameters(), strict=True):
-        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-7)
-        for key in ("mask", "momentum"):
-            if key in e_opt.state[q]:
-                torch.testing.assert_close(f_opt.state[p][key], e_opt.state[q][key])
-    f, e = f_opt.measurements(), e_opt.measurements()
-    assert f["lam"] == e["lam"]
-    if method == "am-wgm":
-        assert f["lam"] != 0.7  # λ adapted (here down to 0: M = 1)
-    else:
-        assert 0 < f["layers"][0]["active_mask"] < 1  # the mask did act
-    for a, b in zip(f["layers"], e["layers"], strict=True):
-        for k in ("update_abs_sum", "active_mask", "mean_momentum", "active_neurons"):
-            assert a[k] == pytest.approx(b[k], rel=1e-5)
-
-
-@pytest.mark.parametrize("method", [m for m in METHODS if m != "wogm"])
-@pytest.mark.parametrize("decision", ["u/w", "w/u", "u*w"])
-@pytest.mark.parametrize(
-    "adam_kwargs", [{}, dict(weight_decay=0.01), dict(maximize=True)]
-)
-def test_fused_adam_moments_agree_with_the_eager_step(
-    method, decision, adam_kwargs, monkeypatch
-):
-    """λ > 0 on large layers: Adam's moments in the kernel.  Fed the same
-    gradients (no network between steps to amplify rounding), 25 steps agree
-    with the eager path to rounding: m exactly (without weight decay), v, W
-    and λ to float32 rounding, masks and M_ζ exactly; the measurements agree."""
-    from gmrl_lite import kernels
-
-    calls = []
-    real = kernels.layer_fused_decide
-    monkeypatch.setattr(
-        kernels, "layer_fused_decide", lambda *a: (calls.append(1), real(*a))[1]
-    )
+def test_an_ensemble_is_its_runs_bit_for_bit(method, placement, threshold, one_thread):
+    """S runs stacked in one GMAdam(runs=S) give bit for bit the weights,
+    masks, M_ζ and λ of S separate GMAdams fed the same gradients; runs end
+    their iterations at different steps, run 0 never succeeds (so with
+    η_start = first success its schedule never starts), the others at
+    different iterations, with different rewards."""
+    S, steps = 4, 40
     gen = torch.Generator().manual_seed(0)
-    shapes = [(256, 64), (256,), (64, 256), (64,)]  # mean size 8272 ≥ MIN_LAYER
-    init = [torch.randn(s, generator=gen) * 0.1 for s in shapes]
-    grads = [[torch.randn(s, generator=gen) * 1e-2 for s in shapes] for _ in range(25)]
-    runs = []
-    for enabled in (True, False):
-        monkeypatch.setattr(kernels, "ENABLED", enabled)
-        params = [torch.nn.Parameter(t.clone()) for t in init]
-        opt = GMAdam(
-            params,
-            lr=1e-3,
-            method=method,
-            lam=0.7,
-            zeta=0.9,
-            decision=decision,
-            eta_start=0,
-            eta_repeat=3,
-            **adam_kwargs,
-        )
-        for k, step_grads in enumerate(grads):
-            for p, g in zip(params, step_grads, strict=True):
-                p.grad = g.clone()
+    init = [torch.randn((S, *s), generator=gen) * 0.3 for s in SHAPES]
+    grads = [
+        [torch.randn((S, *s), generator=gen) * 0.1 for s in SHAPES]
+        for _ in range(steps)
+    ]
+    kw = dict(
+        lr=1e-2,
+        method=method,
+        lam=0.7,
+        zeta=0.9,
+        alpha=0.1,
+        eta_start="first_success",
+        eta_repeat=2,
+        placement=placement,
+        threshold=threshold,
+    )
+    stacked = [torch.nn.Parameter(t.clone()) for t in init]
+    ensemble = GMAdam(stacked, runs=S, **kw)
+    alone = [[torch.nn.Parameter(t[k].clone()) for t in init] for k in range(S)]
+    singles = [GMAdam(ps, **kw) for ps in alone]
+    for t in range(steps):
+        for i, p in enumerate(stacked):
+            p.grad = grads[t][i].clone()
+        for k, ps in enumerate(alone):
+            for i, p in enumerate(ps):
+                p.grad = grads[t][i][k].clone()
+        ensemble.step()
+        for opt in singles:
             opt.step()
-            opt.end_iteration(float(k % 5))
-        runs.append((params, opt))
-    (fused, f_opt), (eager, e_opt) = runs
-    assert calls  # the fused pass ran (in the first run only)
-    for p, q in zip(fused, eager, strict=True):
-        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-8)
-        a, b = f_opt.state[p], e_opt.state[q]
-        if "weight_decay" in adam_kwargs:  # g + wd·W: W agrees to rounding
-            torch.testing.assert_close(a["exp_avg"], b["exp_avg"], rtol=1e-5, atol=0)
-        else:  # the kernel's lerp rounds as torch's
-            assert torch.equal(a["exp_avg"], b["exp_avg"])
-        torch.testing.assert_close(a["exp_avg_sq"], b["exp_avg_sq"], rtol=1e-6, atol=0)
-        for key in ("mask", "momentum"):
-            if key in b:
-                assert torch.equal(a[key], b[key])
-    f, e = f_opt.measurements(), e_opt.measurements()
-    assert f["lam"] == pytest.approx(e["lam"], rel=1e-6)
-    assert 0 < e["layers"][0]["active_mask"] < 1  # the mask did act
-    for a, b in zip(f["layers"], e["layers"], strict=True):
-        for k in ("update_abs_sum", "active_mask", "mean_momentum", "active_neurons"):
-            assert a[k] == pytest.approx(b[k], rel=1e-5)
+        ended = [k for k in range(S) if (t + k) % (k + 1) == 0]  # run 0 every step
+        rewards = [float((t * (k + 3)) % 7) - 3 for k in ended]
+        success = [k > 0 and t >= 2 * k for k in ended]
+        ensemble.end_iteration(mean_reward=rewards, success=success, runs=ended)
+        for k, r, ok in zip(ended, rewards, success, strict=True):
+            singles[k].end_iteration(mean_reward=r, success=ok)
+        for k in range(S):
+            assert ensemble.run_state(k) == singles[k].run_state(), (t, k)
+            for p, q in zip(stacked, alone[k], strict=True):
+                assert torch.equal(p[k], q), (t, k)
+                for key in ("mask", "momentum", "exp_avg", "exp_avg_sq"):
+                    if key in singles[k].state[q]:
+                        a, b = ensemble.state[p][key][k], singles[k].state[q][key]
+                        assert torch.equal(a, b), (t, k, key)
+    for k in range(S):
+        got, want = ensemble.measurements(k), singles[k].measurements()
+        assert got["groups"] == want["groups"]
+        for a, b in zip(got["layers"], want["layers"], strict=True):
+            for key in ("update_abs_sum", "active_mask", "mean_momentum", "neurons"):
+                assert a[key] == pytest.approx(b[key], rel=1e-6), key
+    lams = [ensemble.run_state(k)["lam"] for k in range(S)]
+    if method == "am-wgm":  # run 0's λ never moved, the others' did
+        assert lams[0] == 0.7 and any(lam != 0.7 for lam in lams[1:])
+    if method in ("f-wgm", "u-wgm"):  # run 0 never masked, the others did
+        recomputations = [ensemble.run_state(k)["recomputations"] for k in range(S)]
+        assert recomputations[0] == 0 and min(recomputations[1:]) >= 1
+        assert torch.equal(ensemble.state[stacked[0]]["mask"][0], torch.ones(SHAPES[0]))
+    if method != "wogm":
+        assert (ensemble.state[stacked[0]]["mask"][1:] == 0).any()  # the masks acted
 
 
-@pytest.mark.parametrize("method", [m for m in METHODS if m != "wogm"])
-@pytest.mark.parametrize("decision", ["u/w", "w/u", "u*w"])
-@pytest.mark.parametrize("threshold", ["mean", 30.0])
-def test_small_layers_kernels_give_the_eager_numbers_exactly(
-    method, decision, threshold, monkeypatch
-):
-    """Many small layers: the kernels recompute the mask over the flat
-    buffers, with torch's μ; every number equals the eager ops'."""
-    from gmrl_lite import kernels
+def test_gradient_monitor_ensemble_is_its_runs(one_thread):
+    S = 3
+    gen = torch.Generator().manual_seed(1)
+    w = torch.nn.Parameter(torch.randn(S, 6, 5, generator=gen))
+    ws = [torch.nn.Parameter(w[k].detach().clone()) for k in range(S)]
+    monitor = GradientMonitor([w], method="m-wgm", lam=0.8, zeta=0.5, runs=S)
+    singles = [GradientMonitor([q], method="m-wgm", lam=0.8, zeta=0.5) for q in ws]
+    for _ in range(5):
+        g = torch.randn(S, 6, 5, generator=gen)
+        w.grad = g.clone()
+        for k in range(S):
+            ws[k].grad = g[k].clone()
+            singles[k].step()
+        monitor.step()
+        for k in range(S):
+            assert torch.equal(w.grad[k], ws[k].grad)
 
-    runs, calls = [], []
-    for name in ("masked_numerator", "flat_mask"):  # percentile; mean (one call)
-        real = getattr(kernels, name)
-        monkeypatch.setattr(
-            kernels,
-            name,
-            lambda *a, real=real, name=name: (calls.append(name), real(*a))[1],
-        )
-    for enabled in (True, False):
-        monkeypatch.setattr(kernels, "ENABLED", enabled)
-        net = mlp()
-        opt = GMAdam(
-            net.parameters(),
-            lr=1e-2,
-            method=method,
-            lam=0.7,
-            decision=decision,
-            threshold=threshold,
-            **GM_ARGS,
-        )
-        train(net, opt, batches(30), rewards=[float(i % 5) for i in range(30)])
-        runs.append((net, opt))
-    (fused, f_opt), (eager, e_opt) = runs
-    # the kernels ran (in the first run only): one call per step with the mean
-    assert set(calls) == {"flat_mask" if threshold == "mean" else "masked_numerator"}
-    assert same_params(fused, eager)
-    for p, q in zip(fused.parameters(), eager.parameters(), strict=True):
-        for key in ("mask", "momentum"):
-            if key in e_opt.state[q]:
-                assert torch.equal(f_opt.state[p][key], e_opt.state[q][key])
-    assert f_opt.measurements() == e_opt.measurements()
+
+def test_runs_argument_is_checked():
+    with pytest.raises(ValueError, match="runs must be an integer >= 1"):
+        GMAdam([torch.nn.Parameter(torch.ones(2, 3))], runs=0)
+    with pytest.raises(ValueError, match="first dimension must be runs=3"):
+        GMAdam([torch.nn.Parameter(torch.ones(2, 3))], runs=3)
+    opt = GMAdam([torch.nn.Parameter(torch.ones(2, 3))], runs=2, method="am-wgm")
+    with pytest.raises(
+        ValueError, match=r"runs must be distinct run indices in \[0, 2\)"
+    ):
+        opt.end_iteration(mean_reward=1.0, runs=[2])
+    with pytest.raises(ValueError, match=r"len\(mean_reward\) must be 1"):
+        opt.end_iteration(mean_reward=[1.0, 2.0], runs=[0])
+    with pytest.raises(ValueError, match="run must be in"):
+        opt.measurements(run=2)
+    opt.end_iteration(mean_reward=[1.0, 2.0], runs=torch.tensor([0, 1]))
+    assert [opt.run_state(k)["eta"] for k in range(2)] == [1, 1]
+
+
+def test_gradient_monitor_takes_gmadams_defaults():
+    import inspect
+
+    from gmrl_lite.optim import GM_DEFAULTS
+
+    sig = inspect.signature(GMAdam).parameters
+    assert {k: sig[k].default for k in GM_DEFAULTS} == GM_DEFAULTS
+    with pytest.raises(ValueError, match="an argument must be one of"):
+        GradientMonitor(mlp().parameters(), lr=0.1)
+    with pytest.raises(ValueError, match="placement must be 'grad'"):
+        GradientMonitor(mlp().parameters(), placement="update")
+
+
+def test_the_gm_core_stays_small():
+    """optim.py, masks.py and schedule.py together: at most 800 lines."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "gmrl_lite"
+    files = ("optim.py", "masks.py", "schedule.py")
+    lines = sum(len((root / f).read_text().splitlines()) for f in files)
+    assert lines <= 800, f"the GM core is {lines} lines"

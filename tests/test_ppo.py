@@ -145,11 +145,11 @@ def test_am_wgm_gets_each_iterations_mean_reward():
     cfg = tiny(method="am-wgm", eta_start=1, eta_repeat=1, alpha=0.1, lam=0.5)
     trainer = ppo.Trainer(cfg)
     trainer.train()
-    st = trainer.optimizer.param_groups[0]["gm_state"]
+    st = trainer.optimizer.run_state()
     assert st["eta"] == cfg.num_iterations == 2
     # first point sets the reference; the second: reward 1.0 >= 1.0 -> lam - alpha
     assert st["lam_updates"] == 1
-    assert trainer.optimizer.param_groups[0]["lam"] == pytest.approx(0.4)
+    assert st["lam"] == pytest.approx(0.4)
     assert [row["lam"] for row in trainer.metrics] == pytest.approx([0.5, 0.4])
 
 

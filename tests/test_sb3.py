@@ -34,7 +34,7 @@ def test_gmadam_is_the_optimizer_and_am_wgm_adapts():
     group = model.policy.optimizer.param_groups[0]
     assert group["method"] == "am-wgm" and group["eps"] == 1e-5
     # one end_iteration per rollout, each with the rollout's mean reward (1 per step)
-    assert group["gm_state"]["eta"] == len(cb.history) == 4
+    assert model.policy.optimizer.run_state()["eta"] == len(cb.history) == 4
     assert [r for _, _, r in cb.history] == [1.0] * 4
     # the first point sets the reference, then R_n >= R_o lowers lambda each time
     assert [lam for _, lam, _ in cb.history] == pytest.approx([0.5, 0.4, 0.3, 0.2])

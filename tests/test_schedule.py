@@ -17,15 +17,17 @@ def group(
         eta_repeat=eta_repeat,
         rule=rule,
     )
-    g["gm_state"] = schedule.new_state(eta_start)
+    g["gm_state"] = schedule.new_state(eta_start, lam)
     return g
 
 
 def run(g, rewards, successes=None):
     lams = []
     for i, r in enumerate(rewards):
-        schedule.end_iteration(g, r, bool(successes and successes[i]), 1.0)
-        lams.append(round(g["lam"], 10))
+        schedule.end_iteration(
+            g["gm_state"], g, r, bool(successes and successes[i]), 1.0
+        )
+        lams.append(round(g["gm_state"]["lam"], 10))
     return lams
 
 
@@ -39,15 +41,15 @@ def test_mask_due_only_at_points_for_vgm():
     g = group(method="f-wgm", eta_start=2, eta_repeat=3)
     due = []
     for _ in range(9):
-        schedule.end_iteration(g, None, False, 1.0)
+        schedule.end_iteration(g["gm_state"], g, None, False, 1.0)
         due.append(g["gm_state"]["mask_due"])
         g["gm_state"]["mask_due"] = False  # the optimizer's step consumes it
     assert due == [False, True, False, False, True, False, False, True, False]
 
 
 def test_eta_start_zero_is_due_before_any_iteration():
-    assert schedule.new_state(0)["mask_due"] is True
-    assert schedule.new_state(3)["mask_due"] is False
+    assert schedule.new_state(0, 0.5)["mask_due"] is True
+    assert schedule.new_state(3, 0.5)["mask_due"] is False
 
 
 def test_first_success_sets_eta_start():
@@ -103,8 +105,8 @@ def test_first_point_only_sets_the_reference():
 
 def test_window_mean_is_weighted_by_steps():
     g = group(eta_start=2, eta_repeat=1)
-    schedule.end_iteration(g, 1.0, False, 1.0)
-    schedule.end_iteration(g, 4.0, False, 3.0)
+    schedule.end_iteration(g["gm_state"], g, 1.0, False, 1.0)
+    schedule.end_iteration(g["gm_state"], g, 4.0, False, 3.0)
     assert g["gm_state"]["r_old"] == pytest.approx((1.0 + 12.0) / 4.0)
 
 
@@ -152,8 +154,8 @@ def test_lambda_stays_in_unit_interval_over_long_runs():
     for rule in ("improvement", "paper"):
         g = group(rule=rule, lam=0.5, alpha=0.3, eta_start=1, eta_repeat=1)
         for _ in range(500):
-            schedule.end_iteration(g, rng.uniform(-5, 5), False, 1.0)
-            assert 0.0 <= g["lam"] <= 1.0
+            schedule.end_iteration(g["gm_state"], g, rng.uniform(-5, 5), False, 1.0)
+            assert 0.0 <= g["gm_state"]["lam"] <= 1.0
 
 
 def test_am_wgm_needs_rewards():

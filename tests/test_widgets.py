@@ -95,17 +95,12 @@ def layer():
 
 
 def test_plots_return_figures(layer):
-    from gmrl_lite.masks import (
-        Segments,
-        decision_matrix,
-        heaviside_mask,
-        segment_threshold,
-    )
+    from gmrl_lite.masks import decision_matrix, heaviside_mask, run_threshold
 
     w, u = layer
-    d = decision_matrix(u.reshape(-1), w.reshape(-1)).reshape(w.shape)
-    mu = segment_threshold(d.reshape(-1), Segments([d.numel()]))
-    m = heaviside_mask(d.reshape(-1), mu, 0.5).reshape(w.shape)
+    d = decision_matrix(u, w)
+    mu = run_threshold(d)
+    m = heaviside_mask(d, 0.5 * mu)
     fig = plot_mask_anatomy(d, float(mu), m, 0.5, momentum=m * 0.5)
     assert len(fig.axes) >= 4
     df = train_supervised("m-wgm", steps=20)

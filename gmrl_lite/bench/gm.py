@@ -1,11 +1,14 @@
 """`python -m gmrl_lite bench gm`: the cost of one GM optimizer step.
 
-Times one `step()` of every method against `torch.optim.Adam(foreach=True)`
-on the same parameters and gradients, in one process, one torch thread,
-for three network sizes: (a) the paper's robot-cell A2C network, (b) a
-2×96 PPO actor-critic, (c) an MLP of about 1M parameters.  Timings are
-medians over interleaved repeats; the ratio is GM time / Adam time.  The
-last line is `gm_step_ratio_max=<worst ratio>`.
+(a–c) Times one `step()` of every method against
+`torch.optim.Adam(foreach=True)` on the same parameters and gradients, in one
+process, one torch thread, for three network sizes: (a) the paper's
+robot-cell A2C network, (b) a 2×96 PPO actor-critic, (c) an MLP of about 1M
+parameters.  (d) An ensemble: 20 robot-cell networks (10 seeds × 2 robots)
+stacked in one `GMAdam(runs=20)` against 20 separate `GMAdam`s, per method.
+Timings are medians over interleaved repeats.  The last two lines are
+`gm_step_ratio_max=<worst GM/Adam ratio of a–c>` and
+`gm_ensemble_speedup=<worst speedup of d>`.
 """
 
 from __future__ import annotations
@@ -83,37 +86,75 @@ def time_steps(
     return (time.perf_counter() - t0) / steps
 
 
+def interleaved(
+    opts: dict, repeats: int, budget: float, method: str | None = None
+) -> dict[str, float]:
+    """Median seconds per step of each optimizer (a list of optimizers is
+    stepped one after another, as one), over interleaved repeats, so drifts
+    of the machine hit all alike; F-/U-WGM recompute at every step."""
+    runs = {k: v if isinstance(v, list) else [v] for k, v in opts.items()}
+
+    def chunk(key: str, steps: int) -> float:
+        recompute = (method or key) in ("f-wgm", "u-wgm")
+        return sum(time_steps(o, steps, recompute) for o in runs[key])
+
+    for key in runs:  # warm up
+        chunk(key, 3)
+    first = next(iter(runs))
+    steps = max(5, int(budget / max(chunk(first, 10), 1e-7) / (repeats * len(runs))))
+    times: dict[str, list[float]] = {k: [] for k in runs}
+    for _ in range(repeats):
+        for key in runs:
+            times[key].append(chunk(key, steps))
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def gm_kwargs(method: str) -> dict:
+    return dict(lr=1e-5, method=method, lam=0.5, zeta=0.999, eta_start=0, eta_repeat=1)
+
+
 def bench_network(name: str, repeats: int, budget: float) -> list[dict]:
     """Median step time of Adam and of each GM method on one network."""
     torch.manual_seed(0)
-    net = NETWORKS[name]()
-    params = list(net.parameters())
+    params = list(NETWORKS[name]().parameters())
     for p in params:
         p.grad = torch.randn_like(p) * 1e-2
-    n_params = sum(p.numel() for p in params)
     opts = {"adam": torch.optim.Adam(params, lr=1e-5, foreach=True)}
-    for method in METHODS:
-        kw = dict(lam=0.5, zeta=0.999, eta_start=0, eta_repeat=1)
-        opts[method] = GMAdam(params, lr=1e-5, method=method, **kw)
-    for opt in opts.values():  # warm up, and size the batches of steps
-        time_steps(opt, 5)
-    per_step = time_steps(opts["adam"], 20)
-    steps = max(5, int(budget / max(per_step, 1e-7) / (repeats * len(opts))))
-    times: dict[str, list[float]] = {k: [] for k in opts}
-    for _ in range(repeats):  # interleaved, so drifts of the machine hit all alike
-        for key, opt in opts.items():
-            times[key].append(time_steps(opt, steps, key in ("f-wgm", "u-wgm")))
-    adam = statistics.median(times["adam"])
+    opts.update({m: GMAdam(params, **gm_kwargs(m)) for m in METHODS})
+    t = interleaved(opts, repeats, budget)
+    n = sum(p.numel() for p in params)
+    return [
+        {"case": name, "params": n, "method": k, "us": v * 1e6, "ratio": v / t["adam"]}
+        for k, v in t.items()
+    ]
+
+
+def bench_ensemble(repeats: int, budget: float, runs: int = 20) -> list[dict]:
+    """One GMAdam(runs=20) over stacked robot-cell networks against 20
+    separate GMAdams (ratio: separate time / ensemble time)."""
+    torch.manual_seed(0)
+    shapes = [p.shape for p in robot_cell_net().parameters()]
+    stacked = [torch.nn.Parameter(torch.randn(runs, *s) * 0.3) for s in shapes]
+    single = [
+        [torch.nn.Parameter(p[k].detach().clone()) for p in stacked]
+        for k in range(runs)
+    ]
+    for p in [*stacked, *(q for ps in single for q in ps)]:
+        p.grad = torch.randn_like(p) * 1e-2
     rows = []
-    for key in opts:
-        t = statistics.median(times[key])
+    for method in METHODS:
+        opts = {
+            "ensemble": GMAdam(stacked, runs=runs, **gm_kwargs(method)),
+            "separate": [GMAdam(ps, **gm_kwargs(method)) for ps in single],
+        }
+        t = interleaved(opts, repeats, budget / len(METHODS), method)
         rows.append(
             {
-                "network": name,
-                "params": n_params,
-                "method": key,
-                "us_per_step": t * 1e6,
-                "ratio": t / adam,
+                "case": f"ensemble-{runs}",
+                "params": runs * sum(s.numel() for s in shapes),
+                "method": method,
+                "us": t["ensemble"] * 1e6,
+                "ratio": t["separate"] / t["ensemble"],
             }
         )
     return rows
@@ -139,15 +180,26 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"torch {torch.__version__}, 1 thread; median of {args.repeats} interleaved repeats"
     )
-    print(f"{'network':<11} {'params':>9} {'method':<7} {'us/step':>10} {'vs Adam':>8}")
-    worst = 0.0
-    for name in args.networks:
-        for row in bench_network(name, args.repeats, args.seconds):
-            print(
-                f"{row['network']:<11} {row['params']:>9} {row['method']:<7} "
-                f"{row['us_per_step']:>10.1f} {row['ratio']:>8.2f}"
-            )
-            if row["method"] != "adam":
-                worst = max(worst, row["ratio"])
+    print(f"{'case':<11} {'params':>9} {'method':<7} {'us/step':>10} {'ratio':>8}")
+    worst, speedup = 0.0, float("inf")
+    rows = [
+        r
+        for name in args.networks
+        for r in bench_network(name, args.repeats, args.seconds)
+    ]
+    rows += bench_ensemble(args.repeats, args.seconds)
+    for row in rows:
+        print(
+            f"{row['case']:<11} {row['params']:>9} {row['method']:<7} "
+            f"{row['us']:>10.1f} {row['ratio']:>8.2f}"
+        )
+        if row["case"].startswith("ensemble"):
+            speedup = min(speedup, row["ratio"])
+        elif row["method"] != "adam":
+            worst = max(worst, row["ratio"])
+    print(
+        "(a-c: GM / Adam(foreach) time; ensemble: 20 separate GMAdams / one GMAdam(runs=20))"
+    )
     print(f"gm_step_ratio_max={worst:.3f}")
+    print(f"gm_ensemble_speedup={speedup:.2f}")
     return 0
