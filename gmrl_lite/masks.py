@@ -72,10 +72,9 @@ def heaviside_mask(d: Tensor, lam_mu: Tensor, lengths: Tensor | None = None) -> 
     d's first dimension, or of d), and the comparison is made in float64."""
     lam_mu = lam_mu.to(torch.float64).reshape(-1)
     if lengths is None:
-        shape = (lam_mu.numel(),) + (1,) * (d.dim() - 1)
-        return torch.ge(d, lam_mu.reshape(shape) if d.dim() else lam_mu[0])
+        lengths = segment_lengths((d.numel(),), lam_mu.numel())
     per_entry = torch.repeat_interleave(lam_mu, lengths, output_size=d.numel())
-    return torch.ge(d.to(torch.float64), per_entry)
+    return torch.ge(d.reshape(-1).to(torch.float64), per_entry).reshape(d.shape)
 
 
 def run_threshold(d: Tensor, runs: int = 1, threshold: str | float = "mean") -> Tensor:

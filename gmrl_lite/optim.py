@@ -156,10 +156,8 @@ class _GMBase(Optimizer):
         """Tell the optimizer that a training iteration (an episode, a
         rollout) ended: its mean reward per step, whether it succeeded, and
         how many steps it had (which weights its reward in AM-WGM's window).
-
-        `runs` says which runs ended an iteration (their indices; default
-        all); each other argument is one value for all of them or one value
-        per run named."""
+        `runs`: which runs ended one (indices; default all); each other
+        argument is one value for all of them or one per run named."""
         S = self.runs
         if runs is None:
             index = list(range(S))
@@ -221,11 +219,10 @@ class _GMBase(Optimizer):
                 masks.flatten(xs), masks.flatten(weights), group["decision"]
             ).to(torch.float64)  # exact; μ and the comparison are float64
             lengths = masks.segment_lengths(tuple(w.numel() for w in weights), S)
-            lam = torch.tensor([st["lam"] for st in sched], dtype=torch.float64)
+            lams = [st["lam"] for _ in weights for st in sched]  # per segment
             lam_mu = masks.thresholds(d, lengths, group["threshold"])
-            new = masks.heaviside_mask(
-                d, lam_mu.mul_(lam.repeat(len(weights))), lengths
-            )
+            lam_mu.mul_(torch.tensor(lams, dtype=torch.float64))
+            new = masks.heaviside_mask(d, lam_mu, lengths)
             if not all(due):  # only the due runs' masks change
                 keep = torch.tensor(due).repeat(len(weights))
                 keep = torch.repeat_interleave(keep, lengths, output_size=d.numel())
@@ -280,10 +277,8 @@ class _GMBase(Optimizer):
         parameter that stepped, group by group); see `measurements`."""
         S, parts = self.runs, []
         for index in sorted(self._last):
-            params, states, signal, dens, scales = self._last[index]
-            x = signal if dens is None else torch._foreach_div(signal, dens)
-            scale = torch.tensor(scales, dtype=torch.float64)
-            update = _run_sums(torch._foreach_abs(x), S) * scale
+            params, states = self._last[index][:2]
+            update = self._update_sums(index)
             sizes = torch.tensor([p.numel() // S for p in params], dtype=torch.float64)
             # a row (output neuron) of one run's layer: an index of its first dim
             one_run = [p[0] if S > 1 else p for p in params]
@@ -320,9 +315,18 @@ class _GMBase(Optimizer):
             return {}
         return {k: torch.cat([part[k] for part in parts], 1) for k in parts[0]}
 
+    def _update_sums(self, index: int) -> Tensor:
+        """Σ|M_eff ∘ u| of group `index`'s last step, (runs, layers)."""
+        signal, dens, scales = self._last[index][2:]
+        x = signal if dens is None else torch._foreach_div(signal, dens)
+        scale = torch.tensor(scales, dtype=torch.float64)
+        return _run_sums(torch._foreach_abs(x), self.runs) * scale
+
     def update_abs_sum(self) -> Tensor:
-        """Σ|M_eff ∘ u| of the last step per run and layer, shape (runs, layers)."""
-        return self.layer_stats().get("update_abs_sum", torch.zeros(self.runs, 0))
+        """Σ|M_eff ∘ u| of the last step per run and layer, shape (runs, layers);
+        cheap enough to call at every step (the rest of `layer_stats` is not)."""
+        parts = [self._update_sums(i) for i in sorted(self._last)]
+        return torch.cat(parts, 1) if parts else torch.zeros(self.runs, 0)
 
     def measurements(self, run: int = 0) -> dict[str, Any]:
         """SPEC §1.7 after the last step, for one run, as plain numbers.
@@ -402,21 +406,20 @@ class GMAdam(_GMBase):
 
     The threshold (`gmrl_lite.masks`): μ of a run is one float64 mean (or
     percentile) over that run's slice of the layer, and D is compared with
-    λμ in float64.  Adam's arithmetic is `torch.optim.Adam`'s, op for op
+    λμ in float64.  D is computed from m_t / (√v̂_t + ε), which is u_t
+    times the positive bias correction (1 − β₁ᵗ): a mean or percentile
+    threshold does not see a common positive factor, so the mask is that of
+    the formula (up to rounding, and to DIV_EPS beside |u| in ``"w/u"``).  Adam's arithmetic is `torch.optim.Adam`'s, op for op
     (``foreach``), and the step is ``W ← W − lr/(1−β₁ᵗ) · (M_eff ∘ m) /
     (√v̂ + ε)``: with λ = 0 (M = 1) and ``mask_init=1`` every method is bit
     for bit ``torch.optim.Adam``, whatever its Adam options.
 
     **Many runs**: with ``runs=S`` each parameter stacks S independent runs
-    along its first dimension (e.g. S seeds of one network as one batched
-    network).  Each run has its own μ, mask, M_ζ, λ and schedule; Adam's
-    arithmetic is elementwise, so (on one torch thread) every run's weights,
-    masks and λ are bit for bit those of S separate optimizers fed the same
-    gradients.  `end_iteration(..., runs=...)` tells which runs ended an
-    iteration; `measurements(run)` and `layer_stats()` are per run.
-
-    η, the iteration count, advances only through :meth:`end_iteration`,
-    which the trainer calls at the end of each episode or rollout.
+    along its first dimension (S seeds of one network as one batched
+    network), each with its own μ, mask, M_ζ, λ and schedule: (on one torch
+    thread) every run's weights, masks and λ are bit for bit those of S
+    separate optimizers fed the same gradients.  η advances only through
+    :meth:`end_iteration` (which runs ended an episode or rollout).
 
     Args:
         params: parameters, named parameters, or param-group dicts.
@@ -523,12 +526,10 @@ class GMAdam(_GMBase):
         numerator = exp_avgs
         if placement == "update":
 
-            def update() -> list[Tensor]:  # u = m̂ / (√v̂ + ε)
-                u = torch._foreach_div(exp_avgs, denom)
-                torch._foreach_div_(u, bias_correction1)
-                return u
+            def direction() -> list[Tensor]:  # m / (√v̂ + ε) = (1 − β₁ᵗ) u
+                return torch._foreach_div(exp_avgs, denom)
 
-            effective = self._mask(group, states, update, params)
+            effective = self._mask(group, states, direction, params)
             if effective is not None:
                 numerator = torch._foreach_mul(exp_avgs, effective)
         # W ← W − lr/(1 − β₁ᵗ) · (M_eff ∘ m) / (√v̂ + ε)  =  W − lr · M_eff ∘ u

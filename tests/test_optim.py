@@ -9,7 +9,6 @@ import pytest
 import torch
 
 from gmrl_lite import METHODS, GMAdam, GradientMonitor
-from gmrl_lite.masks import gm_mask
 
 
 def mlp(seed=0, dtype=torch.float32, sizes=(29, 10, 10, 10, 3)):
@@ -159,6 +158,18 @@ def adam_direction(opt, p):
     return m_hat / (v_hat.sqrt() + opt.param_groups[0]["eps"])
 
 
+def assert_mask_of(mask, u, w, lam):
+    """`mask` is H(|u/W| − λ mean|u/W|), computed here independently: an entry
+    within a relative 1e-5 of the threshold may round either way."""
+    from gmrl_lite.masks import DIV_EPS
+
+    d = u.double().abs() / (w.double().abs() + DIV_EPS)
+    thr = lam * d.mean()
+    near = (d - thr).abs() <= 1e-5 * thr
+    assert ((mask > 0) == (d >= thr))[~near].all()
+    assert (~near).float().mean() > 0.9
+
+
 def one_step(net, opt, x):
     opt.zero_grad()
     (net(x) ** 2).mean().backward()
@@ -177,8 +188,8 @@ def test_m_wgm_mask_momentum_and_update():
         before = one_step(net, opt, x)
         for i, p in enumerate(params):
             u = adam_direction(opt, p)
-            mask = gm_mask(u, before[i], lam)
-            assert torch.equal(opt.state[p]["mask"], mask)
+            mask = opt.state[p]["mask"]
+            assert_mask_of(mask, u, before[i], lam)
             momentum[i] = zeta * momentum[i] + (1 - zeta) * mask
             torch.testing.assert_close(opt.state[p]["momentum"], momentum[i])
             torch.testing.assert_close(p.detach(), before[i] - lr * momentum[i] * u)
@@ -214,13 +225,8 @@ def test_f_wgm_holds_its_mask_between_recomputations():
         else:
             masks.append([opt.state[p]["mask"].clone() for p in params])
             if it in (2, 6, 10):
-                u = [adam_direction(opt, p) for p in params]
-                expected = [
-                    gm_mask(ui, b, 1.0) for ui, b in zip(u, before, strict=True)
-                ]
-                assert all(
-                    torch.equal(a, e) for a, e in zip(masks[-1], expected, strict=True)
-                )
+                for p, m, b in zip(params, masks[-1], before, strict=True):
+                    assert_mask_of(m, adam_direction(opt, p), b, 1.0)
             else:
                 assert all(
                     torch.equal(a, e) for a, e in zip(masks[-1], masks[-2], strict=True)
@@ -767,3 +773,23 @@ def test_the_gm_core_stays_small():
     files = ("optim.py", "masks.py", "schedule.py")
     lines = sum(len((root / f).read_text().splitlines()) for f in files)
     assert lines <= 800, f"the GM core is {lines} lines"
+
+
+def test_bench_gm_prints_its_ratios_last(capsys):
+    from gmrl_lite.bench import gm
+
+    assert (
+        gm.main(["--seconds", "0.05", "--repeats", "1", "--networks", "robot-cell"])
+        == 0
+    )
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert (
+        lines[-2].startswith("gm_step_ratio_max=")
+        and float(lines[-2].split("=")[1]) > 0
+    )
+    assert (
+        lines[-1].startswith("gm_ensemble_speedup=")
+        and float(lines[-1].split("=")[1]) > 0
+    )
+    table = "\n".join(lines)
+    assert all("ensemble-20" in table and m in table for m in METHODS)
