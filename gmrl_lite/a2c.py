@@ -52,6 +52,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -700,7 +701,7 @@ def summarize(episodes: pd.DataFrame, optimum: int | None = None) -> dict[str, A
 
 def train(
     config: A2CConfig,
-    progress: bool = True,
+    progress: bool | Callable[[int], None] = True,
     checkpoint: Path | None = None,
     resume: dict[str, Any] | None = None,
     stop_after: int | None = None,
@@ -710,7 +711,10 @@ def train(
     `checkpoint`: where to write a resumable checkpoint every
     `config.checkpoint_every` training episodes; `resume`: a checkpoint to
     continue from; `stop_after`: stop (for tests) once that many training
-    episodes are done, right after writing a checkpoint.
+    episodes are done, right after writing a checkpoint.  `progress`: True
+    for a tqdm bar, False for none, or a callback ``progress(n)`` told of
+    every n episodes done (training, then testing; in all
+    ``config.episodes + config.test_episodes``), e.g. a live button's bar.
     """
     from tqdm.auto import tqdm
 
@@ -718,11 +722,15 @@ def train(
     tr = Trainer(config)
     if resume is not None:
         tr.load_state_dict(resume)
-    bar = tqdm(
-        total=config.episodes + config.test_episodes,
-        disable=not progress,
-        desc=config.method,
-        unit="ep",
+    report = progress if callable(progress) else None
+    bar = _Progress(
+        tqdm(
+            total=config.episodes + config.test_episodes,
+            disable=not progress or report is not None,
+            desc=config.method,
+            unit="ep",
+        ),
+        report,
     )
     bar.update(tr.episodes_done)
     mark = tr.episodes_done // config.checkpoint_every if config.checkpoint_every else 0
@@ -748,6 +756,21 @@ def train(
     result = RunResult(config, episodes, updates, layers, summary)
     result.trainer = tr  # type: ignore[attr-defined]  # the final networks, for callers that want them
     return result
+
+
+class _Progress:
+    """A tqdm bar that also tells a callback of every update."""
+
+    def __init__(self, bar: Any, report: Callable[[int], None] | None) -> None:
+        self.bar, self.report = bar, report
+
+    def update(self, n: int = 1) -> None:
+        self.bar.update(n)
+        if self.report is not None and n:
+            self.report(n)
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 class StopTraining(Exception):

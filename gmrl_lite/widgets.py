@@ -8,7 +8,9 @@ shown as an inline PNG (image/png) in an `ipywidgets.Output` (the browser test l
 a slider labelled exactly ``λ`` and checks that the image changes with it).
 
 `live_button(run, total)` is a button that runs a short training with a
-tqdm progress bar and shows the figure it returns.
+tqdm progress bar (`run` gets ``advance(n)``, for the trainer's progress
+callback) and shows the figure it returns; a `run` whose inputs are not
+ready yet (a NameError, or `NotReady`) is answered in one line.
 
 A saved notebook does not keep widget output: draw the default result as a
 plain figure as well.
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import base64
 import io
+import traceback
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -163,34 +166,80 @@ def slider_explorer(
     return SliderExplorer(render, sliders, **kwargs)
 
 
+class NotReady(Exception):
+    """Raised by a live button's `run` when its inputs are not there yet; the
+    button shows the message in one line instead of a traceback."""
+
+
+def _stream(text: str) -> dict:
+    return {"output_type": "stream", "name": "stdout", "text": text + "\n"}
+
+
+def _error(err: BaseException) -> dict:
+    return {
+        "output_type": "error",
+        "ename": type(err).__name__,
+        "evalue": str(err),
+        "traceback": traceback.format_exception(type(err), err, err.__traceback__),
+    }
+
+
 def live_button(
     run: Callable[[Callable[[int], None]], Figure],
     total: int,
     *,
     description: str = "train live",
+    dpi: int = 80,
 ) -> widgets.VBox:
     """A button that calls ``run(advance)`` with a tqdm progress bar of
-    `total` steps (``advance(n)`` moves it by n) and shows the returned
-    figure below.  The button is disabled while the run lasts."""
-    from tqdm.auto import tqdm
+    `total` steps (``advance(n)`` moves it by n; pass it to the trainer's
+    progress callback) and shows the returned figure below.  The button is
+    disabled while the run lasts.
+
+    Everything is set from the kernel: the bar is a widget in the box (not
+    displayed into the Output) and the figure replaces the Output's outputs
+    in one assignment.  (Capturing with ``with output:`` in a click handler
+    lets the front end sync its captured outputs back after the handler
+    returns, which overwrote the figure.)
+
+    A `run` that raises NameError (a cell above it has not run yet) or
+    `NotReady` is answered with one line; any other error with its traceback
+    in the Output.
+    """
+    from tqdm.notebook import tqdm
 
     button = widgets.Button(description=description, icon="play")
+    progress = widgets.Box()
     output = widgets.Output()
+    box = widgets.VBox([button, progress, output])
 
     def on_click(_: widgets.Button) -> None:
         button.disabled = True
-        output.clear_output()
+        output.outputs = ()
+        bar = tqdm(total=total, desc=description, display=False, leave=True)
+        box.bar = bar
+        progress.children = (bar.container,)
+
+        def advance(n: int = 1) -> None:
+            bar.update(max(0, min(n, total - bar.n)))
+
         try:
-            with output:
-                bar = tqdm(total=total, desc=description)
-                fig = run(bar.update)
+            try:
+                fig = run(advance)
+            finally:
                 bar.close()
-            output.outputs = (*output.outputs, png_output(figure_png(fig)))
+            output.outputs = (png_output(figure_png(fig, dpi)),)
             plt.close(fig)
+        except (NameError, NotReady) as err:
+            progress.children = ()
+            output.outputs = (
+                _stream(f"{description}: not ready, run the cells above first ({err})"),
+            )
+        except Exception as err:  # shown where the student looks
+            output.outputs = (_error(err),)
         finally:
             button.disabled = False
 
     button.on_click(on_click)
-    box = widgets.VBox([button, output])
-    box.button, box.output = button, output  # for tests and callers
+    box.button, box.progress, box.output, box.bar = button, progress, output, None
     return box

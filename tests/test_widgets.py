@@ -77,16 +77,68 @@ def test_cache_size_bounds_memory():
 
 
 def test_live_button_runs_with_progress_and_shows_the_figure():
+    seen = []
+
     def run(advance):
         for _ in range(5):
             advance(1)
+            seen.append(box.bar.n)
         fig, ax = plt.subplots()
         return fig
 
     box = live_button(run, total=5)
     box.button.click()
     assert not box.button.disabled
-    assert any("image/png" in o.get("data", {}) for o in box.output.outputs)
+    assert seen == [1, 2, 3, 4, 5]  # the bar moved with the run, not at its end
+    assert box.bar.n == box.bar.total == 5
+    assert box.progress.children == (box.bar.container,)
+    # the figure is the Output's only output, set from the kernel (no capture)
+    (out,) = box.output.outputs
+    assert out["output_type"] == "display_data" and "image/png" in out["data"]
+
+
+def test_live_button_never_overshoots_its_bar():
+    def run(advance):
+        advance(3)
+        advance(10)
+        return plt.figure()
+
+    box = live_button(run, total=5)
+    box.button.click()
+    assert box.bar.n == 5
+
+
+def test_live_button_pressed_too_early_says_so_in_one_line():
+    def run(advance):
+        return explorer.figure()  # noqa: F821  # the slider cell has not run
+
+    box = live_button(run, total=5)
+    box.button.click()
+    (out,) = box.output.outputs
+    assert out["output_type"] == "stream"
+    assert out["text"].count("\n") == 1 and "not ready" in out["text"]
+    assert "explorer" in out["text"] and "Traceback" not in out["text"]
+    assert box.progress.children == () and not box.button.disabled
+
+
+def test_live_button_shows_other_errors_with_their_traceback():
+    def run(advance):
+        raise ValueError("broken")
+
+    box = live_button(run, total=5)
+    box.button.click()
+    (out,) = box.output.outputs
+    assert out["output_type"] == "error" and out["ename"] == "ValueError"
+    assert not box.button.disabled
+
+
+def test_a2c_train_tells_a_progress_callback_of_every_episode():
+    from gmrl_lite.a2c import A2CConfig, train
+
+    steps = []
+    cfg = A2CConfig(episodes=3, test_episodes=2, num_envs=2, seed=0)
+    train(cfg, progress=steps.append)
+    assert sum(steps) == 5 and all(n > 0 for n in steps)
 
 
 @pytest.fixture(scope="module")
