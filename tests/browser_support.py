@@ -8,8 +8,9 @@
 - `LabServer` runs `jupyter lab` from this Python's environment on loopback,
   with a random token and throw-away settings, config and workspace folders.
 - `Notebook` drives one notebook in a Playwright page: open it, Run All from
-  the menu, wait until the kernel is idle, list the errors shown, and move a
-  slider and watch its plot.
+  the menu, wait until the kernel is idle, list the errors shown, move a
+  slider and watch its plot, and press a live button and wait for its figure
+  and its full progress bar.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ INSTALL_HINT = (
 OPEN_TIMEOUT_MS = 180_000
 RUN_TIMEOUT_MS = 900_000
 REDRAW_TIMEOUT_MS = 180_000
+LIVE_TIMEOUT_MS = 900_000
 
 
 def chromium_or_skip() -> str:
@@ -371,6 +373,69 @@ class Notebook:
             "after": after,
             "changed": changed,
         }
+
+    def buttons(self, description: str = "train live") -> Any:
+        """The widget buttons labelled exactly `description`."""
+        return self.page.locator(".jupyter-widgets.widget-button").filter(
+            has_text=slider_label_pattern(description)
+        )
+
+    def press_button(
+        self, index: int, description: str = "train live", *, expect_figure: bool = True
+    ) -> dict[str, Any]:
+        """Press the `index`-th `description` button; wait until it is enabled again
+        and, with `expect_figure`, until its box shows a new image.
+
+        Waits on conditions only (generous timeout).  Returns the box's state
+        before and after: images, the Output's text, the bar's width and its
+        "n/total" count.
+        """
+        page = self.page
+        button = self.buttons(description).nth(index)
+        button.scroll_into_view_if_needed()
+        box = button.locator(
+            "xpath=ancestor::div[contains(concat(' ', normalize-space(@class), ' '),"
+            " ' widget-vbox ')][1]"
+        )
+        before = box.evaluate(_LIVE_STATE)
+        button.click()
+        page.wait_for_function(
+            """([box, before, expectFigure]) => {
+              const button = box.querySelector('button');
+              if (!button || button.disabled) return false;
+              const out = box.querySelector('.widget-output');
+              const images = Array.from(box.querySelectorAll('.jp-OutputArea-output img')).map(e => e.src);
+              if (expectFigure) return images.some(src => !before.includes(src));
+              return !!(out && out.innerText.trim());
+            }""",
+            arg=[box.element_handle(), before["images"], expect_figure],
+            timeout=LIVE_TIMEOUT_MS,
+            polling=250,
+        )
+        page.wait_for_timeout(500)  # let the last bar update render
+        after = box.evaluate(_LIVE_STATE)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        slug = re.sub(r"\W+", "-", description).strip("-")
+        box.screenshot(path=str(ARTIFACTS / f"{self.name}-{slug}{index}-pressed.png"))
+        return {"before": before, "after": after}
+
+
+# The state of a live button's box (gmrl_lite.widgets.live_button): the
+# button, then the tqdm bar (a widget HBox: label, progress, "n/total ..."),
+# then the Output with the figure.
+_LIVE_STATE = """box => {
+  const button = box.querySelector('button');
+  const bar = box.querySelector('.widget-hprogress .progress-bar');
+  const counts = Array.from(box.querySelectorAll('.widget-html-content'))
+    .map(e => e.textContent.match(/(\\d+)\\/(\\d+)/)).filter(m => m);
+  return {
+    disabled: !!(button && button.disabled),
+    images: Array.from(box.querySelectorAll('.jp-OutputArea-output img')).map(e => e.src),
+    text: (box.querySelector('.widget-output') || box).innerText.trim(),
+    bar_width: bar ? bar.style.width : null,
+    count: counts.length ? [Number(counts[0][1]), Number(counts[0][2])] : null,
+  };
+}"""
 
 
 def write_notebook(path: Path, cells: list[tuple[str, str]]) -> Path:

@@ -9,9 +9,14 @@ widget that failed to render).  In every notebook with a slider labelled `λ`
 each such slider is moved with the keyboard and the plot of its view (the
 inline PNG in the same cell) must change.  Notebooks whose map entry
 (gmrl_lite.course.COURSE_MAP) lists a λ widget must have such a slider.
+Then every "train live" button (gmrl_lite.widgets.live_button) is pressed:
+a new figure must appear in its box and its progress bar must reach its
+total (conditions waited for, never timed).
 
-Two self-tests on generated notebooks show the harness can fail: it sees a
-slider's plot change, and it sees an error inside a widget's Output.
+Self-tests on generated notebooks show the harness can fail: it sees a
+slider's plot change, it sees an error inside a widget's Output, and it sees
+a live button's figure and full bar, and the one line of a button pressed
+before its inputs exist.
 
 Screenshots go to test-artifacts/browser/.  All tests share one JupyterLab
 server and one Chromium (xdist group "browser").  Without Chromium they skip,
@@ -83,6 +88,44 @@ ERROR_NB = [
 ]
 
 
+LIVE_NB = [
+    ("markdown", "# self-test: live buttons"),
+    ("code", "STEPS = 5"),
+    (
+        "code",
+        "import time\n"
+        "import matplotlib.pyplot as plt\n"
+        "from IPython.display import display\n"
+        "from gmrl_lite.widgets import live_button\n"
+        "\n"
+        "def run(advance):\n"
+        "    for _ in range(STEPS):\n"
+        "        time.sleep(0.2)\n"
+        "        advance(1)\n"
+        "    fig, ax = plt.subplots(figsize=(3, 2))\n"
+        "    ax.plot([0, 1], [0, 1])\n"
+        "    return fig\n"
+        "\n"
+        "display(live_button(run, STEPS))\n"
+        "display(live_button(lambda advance: explorer.figure(), STEPS, description='too early'))",
+    ),
+]
+
+
+def assert_pressed(name: str, index: int, pressed: dict) -> None:
+    """A live button's press drew a new figure and filled its bar."""
+    before, after = pressed["before"], pressed["after"]
+    new = [src for src in after["images"] if src not in before["images"]]
+    assert new, f"{name}: train live button {index} shows no new figure: {after}"
+    assert new[0].startswith("data:image/png;base64,"), new[0][:40]
+    assert after["count"] is not None, f"{name}: button {index} shows no bar: {after}"
+    done, total = after["count"]
+    assert done == total > 0, (
+        f"{name}: button {index}'s bar stopped at {done}/{total}: {after}"
+    )
+    assert after["bar_width"] == "100%", after
+
+
 @pytest.fixture(scope="module")
 def lab():
     """One JupyterLab server over copies of the notebooks with their CI budgets."""
@@ -98,6 +141,9 @@ def lab():
     ).relative_to(served)
     copies["selftest_error"] = write_notebook(
         selftest / "error.ipynb", ERROR_NB
+    ).relative_to(served)
+    copies["selftest_live"] = write_notebook(
+        selftest / "live.ipynb", LIVE_NB
     ).relative_to(served)
     server = LabServer(served, scratch).start()
     from playwright.sync_api import sync_playwright
@@ -169,6 +215,14 @@ def test_notebook_runs_in_jupyterlab(lab, nb: Path):
             notebook.screenshot("after-sliders")
         shown = notebook.shown_errors()
         assert not shown, f"{nb.name}: moving λ shows errors:\n" + "\n\n".join(shown)
+
+        buttons = notebook.buttons("train live").count()
+        for i in range(buttons):
+            assert_pressed(nb.name, i, notebook.press_button(i, "train live"))
+        if buttons:
+            notebook.screenshot("after-buttons")
+        shown = notebook.shown_errors()
+        assert not shown, f"{nb.name}: train live shows errors:\n" + "\n\n".join(shown)
     finally:
         _close(lab, notebook)
 
@@ -197,5 +251,23 @@ def test_harness_sees_an_error_in_a_widget_output(lab):
         assert len(shown) == 1 and "raised inside an Output widget" in shown[0], shown
         assert summary["model_errors"] == []  # the kernel's reply was fine
         assert summary["executed"] == summary["cells"]
+    finally:
+        _close(lab, notebook)
+
+
+def test_harness_sees_a_live_button_draw_and_one_line_when_not_ready(lab):
+    notebook, summary = _open_and_run(lab, "selftest_live")
+    try:
+        assert summary["executed"] == summary["cells"] == 2
+        assert notebook.buttons("train live").count() == 1
+        pressed = notebook.press_button(0, "train live")
+        assert_pressed("selftest_live", 0, pressed)
+        assert pressed["after"]["count"] == [5, 5]
+        early = notebook.press_button(0, "too early", expect_figure=False)
+        text = early["after"]["text"]
+        assert "not ready" in text and "explorer" in text and "\n" not in text, text
+        assert early["after"]["images"] == [] and early["after"]["count"] is None
+        notebook.screenshot("pressed")
+        assert notebook.shown_errors() == []
     finally:
         _close(lab, notebook)
