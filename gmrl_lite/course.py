@@ -189,8 +189,10 @@ def export_html(executed: Path, out: Path) -> None:
     import nbformat
     from nbconvert import HTMLExporter
 
+    from gmrl_lite.notebook import without_records
+
     body, _ = HTMLExporter(template_name="lab").from_notebook_node(
-        nbformat.read(str(executed), as_version=4)
+        without_records(nbformat.read(str(executed), as_version=4))
     )
     out.write_text(body, encoding="utf-8")
 

@@ -1,7 +1,8 @@
 """Small helpers the notebooks share: recording values for the tests, and
 checking the `parameters` cell so that a bad value stops with a clear message.
 
-`record(name, value)` displays the value under a private MIME type.  Papermill
+`record(name, value)` displays the value under a private MIME type only (no
+text/plain), so JupyterLab shows nothing: the student never sees it.  Papermill
 keeps it in the executed notebook, and `read_records` gets it back, so the
 notebook tests assert on what a notebook actually computed.
 """
@@ -18,12 +19,24 @@ RECORD_MIME = "application/x-gmrl-record+json"
 
 
 def record(name: str, value: Any) -> Any:
-    """Record a JSON-serialisable `value` under `name` in the notebook's output."""
+    """Record a JSON-serialisable `value` under `name` in the notebook's output,
+    invisibly (only the private MIME type is displayed)."""
     from IPython.display import display
 
     json.dumps(value)  # fail here, clearly, if the value cannot be stored
-    display({RECORD_MIME: {name: value}, "text/plain": f"recorded {name}"}, raw=True)
+    display({RECORD_MIME: {name: value}}, raw=True)
     return value
+
+
+def without_records(nb: dict) -> dict:
+    """The notebook (a dict, changed in place) without its record outputs, e.g.
+    before exporting it to HTML, where they would have no representation."""
+    for cell in nb.get("cells", []):
+        if "outputs" in cell:
+            cell["outputs"] = [
+                out for out in cell["outputs"] if RECORD_MIME not in out.get("data", {})
+            ]
+    return nb
 
 
 def read_records(notebook: str | Path | dict) -> dict[str, Any]:

@@ -85,7 +85,8 @@ def test_build_executes_and_exports_start_here(tmp_path: Path):
         log=lambda _: None,
     )
     page = (tmp_path / "00_start_here.html").read_text()
-    assert "Start here" in page and "recorded present" in page
+    assert "Start here" in page
+    assert "recorded" not in page and "x-gmrl-record" not in page  # records: invisible
     assert 'href="00_start_here.html"' in index.read_text()
     with pytest.raises(ValueError, match="budget must be one of"):
         build(tmp_path, budget="huge")

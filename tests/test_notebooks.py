@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from gmrl_lite.notebook import read_records
+from gmrl_lite.notebook import RECORD_MIME, read_records
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -77,6 +77,29 @@ def test_notebook_is_stripped_and_parameterised(nb: Path):
     assert tagged[0] == first_code, (
         f"{nb.name}: the parameters cell must be the first code cell"
     )
+    title = "".join(cells[0]["source"])
+    assert cells[0]["cell_type"] == "markdown" and title.startswith("# "), (
+        f"{nb.name}: the first cell must be the title (a markdown '# ' heading)"
+    )
+    assert tagged == [1], (
+        f"{nb.name}: the parameters cell must come right after the title"
+    )
+
+
+def shown_clutter(executed: dict) -> list[str]:
+    """What a student would read that is not meant for them: a record that
+    carries more than its private MIME type, or a stray value (a cell's last
+    expression shown as plain text only)."""
+    found = []
+    for i, cell in enumerate(executed["cells"]):
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            if RECORD_MIME in data and set(data) != {RECORD_MIME}:
+                found.append(f"cell {i}: a visible record {sorted(data)}")
+            if out["output_type"] == "execute_result" and set(data) == {"text/plain"}:
+                text = "".join(data["text/plain"])[:80]
+                found.append(f"cell {i}: a stray value {text!r}")
+    return found
 
 
 @pytest.mark.notebook
@@ -87,6 +110,8 @@ def test_notebook_runs_and_records(nb: Path, tmp_path: Path):
     records = read_records(executed)
     assert records, f"{nb.name} recorded nothing"
     module.check(records)
+    clutter = shown_clutter(executed)
+    assert not clutter, f"{nb.name} shows the student: {clutter}"
 
 
 @pytest.mark.notebook
