@@ -71,6 +71,7 @@ def test_lambda_zero_is_adam_bit_for_bit(method, placement):
     assert same_params(ref, net)
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize(
     "adam_kwargs",
     [
@@ -80,15 +81,12 @@ def test_lambda_zero_is_adam_bit_for_bit(method, placement):
         dict(betas=(0.8, 0.99), eps=1e-6),
     ],
 )
-def test_lambda_zero_is_adam_with_adam_options(adam_kwargs):
+def test_lambda_zero_is_adam_with_adam_options(method, adam_kwargs):
     ref, net = mlp(), mlp()
     xs = batches(40)
     train(ref, torch.optim.Adam(ref.parameters(), lr=2e-3, **adam_kwargs), xs)
-    train(
-        net,
-        GMAdam(net.parameters(), lr=2e-3, method="m-wgm", lam=0.0, **adam_kwargs),
-        xs,
-    )
+    opt = GMAdam(net.parameters(), lr=2e-3, method=method, lam=0.0, **adam_kwargs)
+    train(net, opt, xs, rewards=[1.0] * 40)  # never worse: AM-WGM keeps λ = 0
     assert same_params(ref, net)
 
 
