@@ -281,6 +281,11 @@ def schedule_points(result: object) -> list[int]:
     return list(range(int(start), result.config.episodes + 1, group["eta_repeat"]))  # type: ignore[attr-defined]
 
 
+def _first_robot(table: pd.DataFrame) -> pd.DataFrame:
+    """The rows of the table's first robot (all rows of an empty table)."""
+    return table[table.robot == table.robot.iloc[0]] if len(table) else table
+
+
 def plot_live_runs(
     results: dict[str, object],
     panels: Sequence[str] = ("success", "update_abs_sum", "lam"),
@@ -308,14 +313,9 @@ def plot_live_runs(
         color = METHOD_COLORS.get(method) if distinct else f"C{i}"
         ep = result.episodes  # type: ignore[attr-defined]
         ep = ep[ep.phase == "train"]
-        up = result.updates  # type: ignore[attr-defined]
-        up = up[up.robot == up.robot.iloc[0]]
-        layers = result.layers  # type: ignore[attr-defined]
-        layers = (
-            layers[layers.robot == layers.robot.iloc[0]]
-            .groupby("episode")
-            .mean(numeric_only=True)
-        )
+        up = _first_robot(result.updates)  # type: ignore[attr-defined]
+        layers = _first_robot(result.layers)  # type: ignore[attr-defined]
+        layers = layers.groupby("episode").mean(numeric_only=True)
         roll = max(1, min(window, len(ep)))
         for ax, panel in zip(axes[0], panels, strict=True):
             if panel == "success":
@@ -329,14 +329,24 @@ def plot_live_runs(
                 ax.plot(up.episode, y, label=label, color=color)
             elif panel == "lam":
                 ax.plot(ep.episode, ep.lam_scara, label=label, color=color)
-            elif method != "wogm":  # WOGM has no mask
+            elif method != "wogm" and panel in layers:  # WOGM has no mask
                 ax.plot(layers.index, layers[panel], label=label, color=color)
             if points and panel in ("update_abs_sum", "lam"):
                 for p in schedule_points(result):
                     ax.axvline(p, color=color, ls=":", lw=0.8)
     for ax, panel in zip(axes[0], panels, strict=True):
         ax.set(xlabel="training episode", ylabel=LIVE_PANELS[panel])
-        if panel == "update_abs_sum":
+        if not ax.lines:  # e.g. a run too short for any layer measurement
+            ax.text(
+                0.5,
+                0.5,
+                "no data: the run is too short",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+                color="0.4",
+            )
+        elif panel == "update_abs_sum":
             ax.set_yscale("log")
         if panel == "success":
             ax.set_ylim(-0.02, 1.02)

@@ -405,6 +405,7 @@ class Notebook:
               if (!button || button.disabled) return false;
               const out = box.querySelector('.widget-output');
               const images = Array.from(box.querySelectorAll('.jp-OutputArea-output img')).map(e => e.src);
+              if (out && /Traceback|Error/.test(out.innerText)) return true;  // fail at once
               if (expectFigure) return images.some(src => !before.includes(src));
               return !!(out && out.innerText.trim());
             }""",

@@ -159,3 +159,19 @@ def test_plots_return_figures(layer):
     assert len(plot_curves(df, "step", ["loss", "active"]).axes) == 2
     assert plot_mask_with_curves(m, df).axes
     plt.close("all")
+
+
+def test_live_runs_plot_a_run_too_short_for_layer_measurements():
+    """Two training episodes: no layer row yet (they come every 10 updates);
+    the figure says so in the empty panel instead of raising."""
+    from gmrl_lite.a2c import A2CConfig, train
+    from gmrl_lite.plots import plot_live_runs
+
+    cfg = A2CConfig(method="m-wgm", episodes=2, test_episodes=1, num_envs=1)
+    result = train(cfg, progress=False)
+    assert result.layers.empty
+    fig = plot_live_runs({"short": result}, ("success", "mean_momentum", "lam"))
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert texts == ["no data: the run is too short"]
+    assert fig.axes[0].lines and fig.axes[2].lines
+    plt.close(fig)
