@@ -88,9 +88,12 @@ def _validate(group: dict, checks: dict) -> None:
         _check(stacked, where, f"runs={runs} (the runs it stacks)", tuple(p.shape))
 
 
-def _run_sums(xs: list[Tensor], runs: int) -> Tensor:
-    """Σ x over each run's slice of each tensor: float64, shape (runs, len(xs))."""
-    return torch.stack([x.reshape(runs, -1).sum(1, dtype=torch.float64) for x in xs], 1)
+def _run_sums(xs: list[Tensor], runs: int, absolute: bool = False) -> Tensor:
+    """Σ x (or Σ|x|) per run and tensor, one segment sum: float64, (runs, len(xs))."""
+    flat = masks.flatten(xs).to(torch.float64)  # may be a view of xs: no in-place op
+    flat = flat.abs() if absolute else flat
+    lengths = masks.segment_lengths(tuple(x.numel() for x in xs), runs)
+    return torch.segment_reduce(flat, "sum", lengths=lengths).reshape(-1, runs).T
 
 
 def _per_run(value: Any, n: int, name: str) -> list:
@@ -120,8 +123,8 @@ class _GMBase(Optimizer):
         _validate(group, self._checks)
         runs = {g["runs"] for g in self.param_groups}
         _check(len(runs) == 1, "runs", "the same in every param group", sorted(runs))
-        fresh = [schedule.new_state(group["eta_start"], group["lam"])] * group["runs"]
-        group.setdefault("gm_state", [copy.deepcopy(st) for st in fresh])
+        fresh = schedule.new_state(group["eta_start"], group["lam"])
+        group.setdefault("gm_state", [dict(fresh) for _ in range(group["runs"])])
 
     @property
     def runs(self) -> int:
@@ -320,7 +323,7 @@ class _GMBase(Optimizer):
         signal, dens, scales = self._last[index][2:]
         x = signal if dens is None else torch._foreach_div(signal, dens)
         scale = torch.tensor(scales, dtype=torch.float64)
-        return _run_sums(torch._foreach_abs(x), self.runs) * scale
+        return _run_sums(x, self.runs, absolute=True) * scale
 
     def update_abs_sum(self) -> Tensor:
         """Σ|M_eff ∘ u| of the last step per run and layer, shape (runs, layers);
@@ -539,11 +542,8 @@ class GMAdam(_GMBase):
         return signal, None, [1.0] * len(params)
 
 
-GM_DEFAULTS = {
-    k: v.default
-    for k, v in inspect.signature(GMAdam).parameters.items()
-    if k in GM_CHECKS and k != "placement"
-}
+_GMADAM_ARGS = inspect.signature(GMAdam).parameters
+GM_DEFAULTS = {k: _GMADAM_ARGS[k].default for k in GM_CHECKS if k != "placement"}
 """GMAdam's GM arguments and their defaults (GradientMonitor's too)."""
 
 
