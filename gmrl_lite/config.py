@@ -12,10 +12,14 @@ import argparse
 import ast
 import dataclasses
 import inspect
+import io
 import json
 import os
+import subprocess
+import sys
 import tempfile
 import textwrap
+import time
 import typing
 from pathlib import Path
 from typing import Any
@@ -133,3 +137,38 @@ def write_table(path: Path, df: Any) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def to_bytes(obj: Any) -> bytes:
+    """`torch.save` of `obj` (tensors, dicts, lists), as bytes for `write_atomic`."""
+    import torch
+
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    return buf.getvalue()
+
+
+def provenance(command: list[str] | None = None) -> dict[str, Any]:
+    """Who made a result: the command, package and torch versions, git
+    commit (and whether the tree had uncommitted changes), date (UTC)."""
+    import torch
+
+    import gmrl_lite
+
+    def git(*args: str) -> str:
+        try:
+            done = subprocess.run(["git", *args], capture_output=True, text=True,
+                                  cwd=Path(__file__).parent, check=False)  # fmt: skip
+        except OSError:
+            return ""
+        return done.stdout.strip()
+
+    command = command or ["python", "-m", "gmrl_lite", *sys.argv[1:]]
+    return {
+        "command": " ".join(command),
+        "gmrl_lite": gmrl_lite.__version__,
+        "torch": torch.__version__,
+        "git_commit": git("rev-parse", "HEAD") or None,
+        "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }

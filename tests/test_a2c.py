@@ -1,9 +1,8 @@
-"""The two-robot A2C trainer: returns, autoreset, GM wiring, records,
-reproducibility, checkpoints and the command line."""
+"""The two-robot A2C trainer: returns, the batched network, per-run random
+streams, GM wiring, records, reproducibility, run folders and the command line."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import subprocess
 import sys
@@ -12,22 +11,20 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from scipy import stats
 
 from gmrl_lite.a2c import (
     EPISODE_COLUMNS,
     A2CConfig,
     ActorCritic,
-    NumpyActor,
-    StopTraining,
-    Trainer,
     nstep_returns,
-    run,
+    parse_seeds,
+    save,
     train,
 )
+from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 
-TINY = dict(
-    episodes=24, test_episodes=8, num_envs=4, test_num_envs=4, checkpoint_every=0
-)
+TINY = dict(episodes=24, test_episodes=8, num_envs=4, test_num_envs=4)
 
 
 def test_nstep_returns_by_hand():
@@ -47,195 +44,170 @@ def test_nstep_returns_by_hand():
     r = nstep_returns(rewards, values, term, no, g)
     assert r[0, 0] == 1 + g * 2 and r[1, 0] == 2
     # truncated at t=1: bootstrap from V(obs_2), the episode's final state, not from t=2
-    trunc = np.array([[False], [True], [False]])
-    r = nstep_returns(rewards, values, no, trunc, g)
+    r = nstep_returns(rewards, values, no, term, g)
     assert r[1, 0] == 2 + g * 30 and r[0, 0] == 1 + g * (2 + g * 30)
 
 
-def test_numpy_actor_matches_the_network():
-    torch.manual_seed(0)
-    net = ActorCritic((10, 10), (10, 10))
-    obs = np.random.default_rng(0).random((7, 29), dtype=np.float32)
-    logits, _ = net(torch.from_numpy(obs))
-    np.testing.assert_allclose(
-        NumpyActor(net).logits(obs), logits.detach().numpy(), rtol=1e-5, atol=1e-6
-    )
-    # views of the weights: an in-place step is seen at once
-    with torch.no_grad():
-        for p in net.parameters():
-            p.add_(0.1)
-    logits, _ = net(torch.from_numpy(obs))
-    np.testing.assert_allclose(
-        NumpyActor(net).logits(obs), logits.detach().numpy(), rtol=1e-5, atol=1e-6
-    )
+def test_each_network_of_the_batch_is_an_ordinary_mlp():
+    R, body, head = 3, (20, 20, 20), (10, 10)
+    net = ActorCritic(R, body, head)
+    net.reset_parameters([torch.Generator().manual_seed(r) for r in range(R)])
+    obs = torch.rand(R, 29, 7)
+    logits, values = net(obs)
+    assert logits.shape == (R, 10, 7) and values.shape == (R, 7)
+
+    def mlp(layers, h, act, r):
+        for i, m in enumerate(layers):
+            h = torch.nn.functional.linear(h, m.weight[r], m.bias[r, :, 0])
+            h = act(h) if act is torch.sigmoid or i < len(layers) - 1 else h
+        return h
+
+    for r in range(R):
+        h = mlp(net.body, obs[r].T, torch.sigmoid, r)
+        torch.testing.assert_close(logits[r].T, mlp(net.actor, h, torch.relu, r))
+        torch.testing.assert_close(values[r], mlp(net.critic, h, torch.relu, r)[:, 0])
+    sizes = [m.weight.shape[1] for m in net.body]
+    assert sizes == [20, 20, 20] and net.actor[-1].weight.shape[1] == 10
 
 
-def test_reset_steps_are_masked_out():
-    tr = Trainer(A2CConfig(**{**TINY, "episodes": 10**6}))
-    seen_done = False
-    for _ in range(40):
-        batch = tr.rollout()
-        done = batch["terminated"] | batch["truncated"]
-        # the step after a done is a reset step: never a transition
-        assert not batch["valid"][1:][done[:-1]].any()
-        seen_done |= done.any()
-        tr.update(batch)
-    assert seen_done
+def test_initialisation_is_per_run_and_like_nn_linear():
+    def weights(seeds):
+        net = ActorCritic(2 * len(seeds))
+        gens = [g for s in seeds for g in [torch.Generator().manual_seed(s)] * 2]
+        net.reset_parameters(gens)
+        return net
+
+    alone, block = weights([3]), weights([1, 3])
+    for a, b in zip(alone.parameters(), block.parameters(), strict=True):
+        assert torch.equal(a, b[2:])  # seed 3's two networks, wherever it sits
+        assert not torch.equal(b[0], b[2])
+    w = alone.body[0].weight
+    assert w.abs().max() <= 29**-0.5 and w.std() > 0.5 * 29**-0.5 / 3**0.5
 
 
-def test_network_sizes():
-    net = ActorCritic((20, 20, 20), (20, 20, 20))
-    assert [m.out_features for m in net.body if isinstance(m, torch.nn.Linear)] == [
-        20,
-        20,
-        20,
-    ]
-    assert net.actor[-1].out_features == 10 and net.critic[-1].out_features == 1
+def test_a_group_of_cells_draws_its_starts_as_it_would_alone():
+    pair = RobotCellVectorEnv(4, start="random")
+    one = RobotCellVectorEnv(2, start="random")
+    obs_pair, _ = pair.reset(seed=[7, 11])
+    obs_one, _ = one.reset(seed=[11])
+    assert np.array_equal(obs_pair[2:], obs_one)
+    rng = np.random.default_rng(0)
+    for _ in range(400):  # episodes end and reset in both
+        a = rng.integers(0, 10, (2, 2))
+        obs_pair, *_ = pair.step(np.concatenate([rng.integers(0, 10, (2, 2)), a]))
+        obs_one, *_ = one.step(a)
+        assert np.array_equal(obs_pair[2:], obs_one)
+    with pytest.raises(ValueError, match="equal groups"):
+        pair.reset(seed=[1, 2, 3])
 
 
 @pytest.mark.parametrize("method", ["wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm"])
-def test_a_run_records_its_tables(method):
-    result = train(
-        A2CConfig(method=method, seed=1, layer_stats_every=2, **TINY), progress=False
+def test_a_batch_records_every_runs_tables(method):
+    results = train(
+        A2CConfig(method=method, seed=5, block=(5, 1), layer_stats_every=2, **TINY),
+        progress=False,
     )
-    ep = result.episodes
-    assert list(ep.columns) == list(EPISODE_COLUMNS)
-    assert (ep.phase == "train").sum() == TINY["episodes"]
-    assert (ep.phase == "test").sum() == TINY["test_episodes"]
-    assert ep[ep.phase == "train"].episode.tolist() == list(
-        range(1, TINY["episodes"] + 1)
-    )
-    assert (ep.steps >= 1).all() and (ep.wp1 >= 0).all()
-    here = (ep.wp1 - ep.start_wp1) + (ep.wp2 - ep.start_wp2)
-    assert ((ep.wp_scara + ep.wp_six_axis) >= here).all()  # surplus counts per robot
-    assert (ep[ep.phase == "test"][["start_wp1", "start_wp2"]] == 0).all().all()
-    assert (ep.start_wp1 <= ep.wp1).all() and ep[
-        ep.phase == "train"
-    ].start_wp1.max() > 0
-    assert ((ep.lam_scara >= 0) & (ep.lam_scara <= 1)).all()
-    up = result.updates
-    assert set(up.robot) == {"scara", "six_axis"} and (up.update_abs_sum > 0).all()
-    layers = result.layers
-    assert len(layers) and (layers.active_neurons <= layers.neurons).all()
-    assert layers.active_mask.between(0, 1).all()
-    if method == "wogm":
-        assert (layers.active_mask == 1).all()
-    # η counts training episodes, in both robots' optimizers
-    tr = result.trainer
-    assert all(o.run_state()["eta"] == TINY["episodes"] for o in tr.opts)
-    assert result.summary["optimal_task_time"] > 0
+    assert [r.config.seed for r in results] == [5, 1]
+    for result in results:
+        ep = result.episodes
+        assert list(ep.columns) == list(EPISODE_COLUMNS)
+        train_ = ep[ep.phase == "train"]
+        assert train_.episode.tolist() == list(range(1, TINY["episodes"] + 1))
+        test = ep[ep.phase == "test"]
+        assert test.episode.tolist() == list(range(1, TINY["test_episodes"] + 1))
+        assert (test[["start_wp1", "start_wp2"]] == 0).all().all()
+        assert (ep.steps >= 1).all() and (ep.start_wp1 <= ep.wp1).all()
+        assert train_.start_wp1.max() > 0  # exploring starts
+        here = (ep.wp1 - ep.start_wp1) + (ep.wp2 - ep.start_wp2)
+        assert ((ep.wp_scara + ep.wp_six_axis) >= here).all()
+        assert ((ep.lam_scara >= 0) & (ep.lam_scara <= 1)).all()
+        up = result.updates
+        assert set(up.robot) == {"scara", "six_axis"} and (up.update_abs_sum > 0).all()
+        assert up.episode.is_monotonic_increasing and up.episode.max() <= 24
+        layers = result.layers
+        assert len(layers) and (layers.active_neurons <= layers.neurons).all()
+        assert layers.active_mask.between(0, 1).all()
+        if method == "wogm":
+            assert (layers.active_mask == 1).all()
+        assert result.schedule["eta"] == TINY["episodes"]  # η counts training episodes
+        assert result.summary["optimal_task_time"] > 0
+        assert set(result.networks) == {"scara", "six_axis"}
+    # the runs' records differ: their own streams
+    assert not results[0].episodes.equals(results[1].episodes)
+
+
+def test_first_success_counts_only_episodes_that_start_empty(monkeypatch):
+    import gmrl_lite.a2c as a2c
+
+    def small_cell(c, cells, start):  # an order of 2 + 2: successes come early
+        return RobotCellVectorEnv(cells, start=start, target=2)
+
+    monkeypatch.setattr(a2c, "make_env", small_cell)
+    config = A2CConfig(method="f-wgm", block=tuple(range(4)), **TINY)
+    results = train(config, progress=False)
+    lucky = 0
+    for r in results:
+        ep = r.episodes[r.episodes.phase == "train"].reset_index(drop=True)
+        empty = (ep.start_wp1 == 0) & (ep.start_wp2 == 0)
+        first = ep.index[ep.success & empty]
+        start = r.schedule["start"]
+        assert start == (int(ep.episode[first[0]]) if len(first) else None)
+        lucky += int((ep.success & ~empty).any())
+    assert lucky  # a success from an exploring start, which did not count
+
+
+def test_frozen_weights_are_tested_and_saved():
+    results = train(A2CConfig(method="m-wgm", block=(0, 1), **TINY), progress=False)
+    for r in results:
+        assert r.updates.episode.max() == TINY["episodes"]
+        w = r.networks["scara"]["body.0.weight"]
+        assert w.shape == (10, 29) and torch.isfinite(w).all()
 
 
 def test_paper_defaults_per_method():
     assert A2CConfig(method="wogm").optimizer_kwargs()["lr"] == 1e-3
     am = A2CConfig(method="am-wgm").optimizer_kwargs()
-    assert (am["lr"], am["eta_start"], am["eta_repeat"], am["alpha"], am["zeta"]) == (
+    assert (am["lr"], am["eta_start"], am["eta_repeat"], am["alpha"]) == (
         2e-3,
         1500,
         1000,
         0.001,
-        0.999,
     )
     assert A2CConfig(method="f-wgm").optimizer_kwargs()["eta_start"] == "first_success"
     assert A2CConfig(method="m-wgm", lr=5e-3).optimizer_kwargs()["lr"] == 5e-3
 
 
 def test_am_wgm_hears_each_episodes_mean_reward():
-    result = train(
+    (result,) = train(
         A2CConfig(method="am-wgm", eta_start=4, eta_repeat=4, alpha=0.1, **TINY),
         progress=False,
     )
     lam = result.episodes[result.episodes.phase == "train"].lam_scara.to_numpy()
     assert len(set(np.round(lam, 6))) > 1  # λ moved with the rewards
-    assert result.trainer.opts[0].run_state()["lam_updates"] >= 2
+    assert result.schedule["lam_updates"] >= 2
 
 
-def test_same_seed_same_tables():
-    a = train(A2CConfig(method="m-wgm", seed=3, **TINY), progress=False)
-    b = train(A2CConfig(method="m-wgm", seed=3, **TINY), progress=False)
-    c = train(A2CConfig(method="m-wgm", seed=4, **TINY), progress=False)
-    pd.testing.assert_frame_equal(a.episodes, b.episodes)
-    pd.testing.assert_frame_equal(a.updates, b.updates)
-    pd.testing.assert_frame_equal(a.layers, b.layers)
-    assert not a.episodes.equals(c.episodes)
+def test_the_same_block_twice_gives_identical_tables():
+    config = A2CConfig(method="m-wgm", seed=3, block=(3, 4), **TINY)
+    a, b = train(config, progress=False), train(config, progress=False)
+    for x, y in zip(a, b, strict=True):
+        pd.testing.assert_frame_equal(x.episodes, y.episodes)
+        pd.testing.assert_frame_equal(x.updates, y.updates)
+        pd.testing.assert_frame_equal(x.layers, y.layers)
+        for robot in x.networks:
+            for k, w in x.networks[robot].items():
+                assert torch.equal(w, y.networks[robot][k])
 
 
-@pytest.mark.parametrize("method", ["u-wgm", "am-wgm"])
-def test_resume_from_checkpoint_is_identical(tmp_path, method):
-    config = A2CConfig(
-        method=method,
-        seed=2,
-        eta_start=3,
-        eta_repeat=5,
-        **{**TINY, "checkpoint_every": 10},
-    )
-    full = train(config, progress=False)
-    ckpt = tmp_path / "checkpoint.pt"
-    with pytest.raises(StopTraining):
-        train(config, progress=False, checkpoint=ckpt, stop_after=10)
-    state = torch.load(ckpt, weights_only=True)
-    assert 10 <= state["episodes_done"] < config.episodes
-    resumed = train(config, progress=False, resume=state)
-    pd.testing.assert_frame_equal(full.episodes, resumed.episodes)
-    pd.testing.assert_frame_equal(full.updates, resumed.updates)
-    pd.testing.assert_frame_equal(full.layers, resumed.layers)
-    for a, b in zip(full.trainer.nets, resumed.trainer.nets, strict=True):
-        assert all(
-            torch.equal(p, q)
-            for p, q in zip(a.parameters(), b.parameters(), strict=True)
-        )
-
-
-def test_run_folder(tmp_path):
-    out = tmp_path / "run"
-    config = A2CConfig(method="f-wgm", **TINY)
-    run(config, out, progress=False, command=["test"])
-    names = sorted(p.name for p in out.iterdir())
-    assert names == [
-        "checkpoint.pt",
-        "config.json",
-        "episodes.parquet",
-        "layers.parquet",
-        "summary.json",
-        "updates.parquet",
-    ]
-    assert json.loads((out / "config.json").read_text()) == json.loads(
-        json.dumps(dataclasses.asdict(config))
-    )
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["provenance"]["command"] == "test" and summary["seconds"] > 0
-    ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
-    assert len(ckpt["nets"]) == 2
-    assert (
-        len(pd.read_parquet(out / "episodes.parquet"))
-        == TINY["episodes"] + TINY["test_episodes"]
-    )
-    with pytest.raises(FileExistsError, match="finished run"):
-        run(config, out, progress=False)
-
-
-def test_interrupted_run_folder_resumes(tmp_path):
-    out = tmp_path / "run"
-    config = A2CConfig(method="m-wgm", seed=5, **{**TINY, "checkpoint_every": 8})
-    import gmrl_lite.a2c as a2c
-
-    original = a2c.train
-
-    def stop_early(*args, **kwargs):
-        return original(*args, **kwargs, stop_after=8)
-
-    a2c.train = stop_early
-    try:
-        with pytest.raises(StopTraining):
-            run(config, out, progress=False)
-    finally:
-        a2c.train = original
-    assert (out / "checkpoint.pt").exists() and not (out / "summary.json").exists()
-    with pytest.raises(FileExistsError, match="--resume"):
-        run(config, out, progress=False)
-    resumed = run(config, out, progress=False, resume=True)
-    fresh = train(config, progress=False)
-    pd.testing.assert_frame_equal(resumed.episodes, fresh.episodes)
+def test_a_batch_is_no_different_in_distribution_from_single_runs():
+    kw = dict(method="m-wgm", episodes=30, test_episodes=0, num_envs=2)
+    seeds = tuple(range(20))
+    batch = train(A2CConfig(block=seeds, **kw), progress=False)
+    single = [train(A2CConfig(seed=s, **kw), progress=False)[0] for s in seeds]
+    for column in ("steps", "reward_scara"):
+        x = [r.episodes[column].mean() for r in batch]
+        y = [r.episodes[column].mean() for r in single]
+        assert stats.mannwhitneyu(x, y).pvalue > 0.01, column
 
 
 @pytest.mark.parametrize(
@@ -247,11 +219,52 @@ def test_interrupted_run_folder_resumes(tmp_path):
         ("gamma", 1.5, "gamma must be"),
         ("body", (), "body must be"),
         ("lr", -1.0, "lr must be"),
+        ("block", (1, 1), "block must be distinct seeds"),
+        ("block", (2, 3), "block must be distinct seeds >= 0 that include seed"),
     ],
 )
 def test_bad_config(field, value, match):
     with pytest.raises(ValueError, match=match):
         A2CConfig(**{field: value})
+
+
+def test_parse_seeds():
+    assert parse_seeds("0-3") == (0, 1, 2, 3)
+    assert parse_seeds("5, 0-1,9") == (5, 0, 1, 9)
+    for bad, match in [
+        ("3-1", "names no seed"),
+        ("0-2,2", "twice"),
+        ("a", "look like"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            parse_seeds(bad)
+
+
+def test_run_folder(tmp_path):
+    (result,) = train(A2CConfig(method="f-wgm", **TINY), progress=False)
+    out = tmp_path / "run"
+    save(result, out, command=["test"], seconds=1.5)
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "config.json",
+        "episodes.parquet",
+        "layers.parquet",
+        "networks.pt",
+        "summary.json",
+        "updates.parquet",
+    ]
+    config = json.loads((out / "config.json").read_text())
+    assert config["block"] == [0] and config["method"] == "f-wgm"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["provenance"]["command"] == "test" and summary["seconds"] == 1.5
+    nets = torch.load(out / "networks.pt", weights_only=True)
+    assert torch.equal(
+        nets["scara"]["body.0.weight"], result.networks["scara"]["body.0.weight"]
+    )
+    episodes = pd.read_parquet(out / "episodes.parquet")
+    pd.testing.assert_frame_equal(episodes, result.episodes, check_dtype=False)
+    size = sum(p.stat().st_size for p in out.iterdir())
+    assert size < 100_000
 
 
 def cli(*args, cwd=None):
@@ -267,14 +280,15 @@ def cli(*args, cwd=None):
 @pytest.mark.parametrize(
     ("args", "match"),
     [
-        (["robot-cell", "--method", "sgd"], "method must be one of"),
-        (["robot-cell", "--episodes", "0"], "episodes must be an integer >= 1"),
-        (["robot-cell", "--episodes", "-3"], "episodes must be"),
+        (["--method", "sgd"], "method must be one of"),
+        (["--episodes", "0"], "episodes must be an integer >= 1"),
+        (["--seeds", "4-2"], "names no seed"),
+        (["--seeds", "0-3,1"], "names a seed twice"),
     ],
 )
 def test_cli_rejects_bad_arguments_and_writes_nothing(tmp_path, args, match):
     out = tmp_path / "run"
-    done = cli(*args, "--out", str(out), "--no-progress")
+    done = cli("robot-cell", *args, "--out", str(out), "--no-progress")
     assert done.returncode == 2 and match in done.stderr
     assert not out.exists()
 
@@ -289,33 +303,44 @@ def test_cli_rejects_an_unwritable_out(tmp_path):
     assert blocker.read_text() == "not a folder"
 
 
-def test_cli_trains(tmp_path):
-    out = tmp_path / "run"
-    done = cli(
-        "robot-cell", "--method", "m-wgm", "--seed", "0", "--episodes", "6", "--test-episodes", "2",
-        "--num-envs", "2", "--test-num-envs", "2", "--out", str(out), "--no-progress",
-    )  # fmt: skip
+def test_cli_trains_a_block_into_one_folder_per_seed(tmp_path):
+    out = tmp_path / "runs"
+    small = [
+        "--episodes",
+        "6",
+        "--test-episodes",
+        "2",
+        "--num-envs",
+        "2",
+        "--test-num-envs",
+        "2",
+    ]
+    done = cli("robot-cell", "--method", "m-wgm", "--seeds", "0-1", *small, "--out", str(out), "--no-progress")  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout)["train"]["episodes"] == 6
-    assert (out / "summary.json").exists()
+    assert [r["seed"] for r in json.loads(done.stdout)] == [0, 1]
+    for seed in (0, 1):
+        config = json.loads((out / f"seed-{seed}" / "config.json").read_text())
+        assert config["seed"] == seed and config["block"] == [0, 1]
+        assert (out / f"seed-{seed}" / "summary.json").exists()
+    again = cli(
+        "robot-cell", "--seeds", "0-1", *small, "--out", str(out), "--no-progress"
+    )
+    assert again.returncode == 2 and "is not empty" in again.stderr
+    one = tmp_path / "one"
+    done = cli("robot-cell", "--seed", "3", *small, "--out", str(one), "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert json.loads((one / "config.json").read_text())["block"] == [3]
 
 
 # -- bench -------------------------------------------------------------------------
-def test_bench_a2c_prints_every_method_and_the_worst_ratio_last(capsys):
+def test_bench_a2c_prints_the_speedup_last(capsys):
     from gmrl_lite.bench import a2c as bench
-    from gmrl_lite.optim import METHODS
 
-    args = ["--updates", "1", "--repeats", "2", "--episodes", "2", "--num-envs", "2"]
-    assert bench.main(args) == 0
+    assert bench.main(["--sizes", "2,3", "--episodes", "2", "--repeats", "1"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    rows = {
-        line.split()[0]: line.split() for line in lines if line.split()[0] in METHODS
-    }
-    assert list(rows) == list(METHODS)
-    assert rows["wogm"][2:] == ["1.000", "1.000"]  # WOGM against itself
-    worst = max(float(rows[m][3]) for m in METHODS if m != "wogm")
-    assert lines[-2].startswith("a2c_full_run_seconds=")
-    assert lines[-1] == f"a2c_gm_overhead_max={worst:.3f}"
+    rows = [line.split() for line in lines if line.split()[0] in ("2", "3")]
+    assert [r[0] for r in rows] == ["2", "3"]
+    assert lines[-1] == f"a2c_batch_speedup={float(rows[0][3]):.2f}"
 
 
 def test_bench_a2c_rejects_bad_arguments():

@@ -8,7 +8,9 @@ counters in `infos`; on the following step that cell is reset, its action is
 ignored, and it returns reward 0 and the starting observation.  With
 `start="random"` every reset and autoreset draws fresh delivered counts
 (stations empty) from the vector env's own `np_random`, so a seeded reset
-repeats them.
+repeats them.  `reset(seed=[s0, s1, ...])` splits the cells into that many
+equal groups of consecutive cells, each with its own generator: the cells of
+one run of a batch then draw their starts as they would alone.
 """
 
 from __future__ import annotations
@@ -82,6 +84,7 @@ class RobotCellVectorEnv(VectorEnv):
         self._start = self.tables.initial_state
         self.start = self._single.start
         self._state = None
+        self._rngs: list[np.random.Generator] | None = None  # one per group of cells
 
     def _infos(self, rpr: np.ndarray) -> dict[str, Any]:
         t = self.tables
@@ -96,8 +99,23 @@ class RobotCellVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset every cell; `options` as for `RobotCellEnv.reset`, for all cells."""
-        super().reset(seed=seed)
+        """Reset every cell; `options` as for `RobotCellEnv.reset`, for all cells.
+        `seed`: an int (one generator for all cells) or a list of ints, one
+        generator per equal group of consecutive cells."""
+        if isinstance(seed, list | tuple):
+            if not seed or self.num_envs % len(seed):
+                raise ValueError(
+                    f"a list of seeds must split the {self.num_envs} cells into equal "
+                    f"groups; got {len(seed)} seeds"
+                )
+            super().reset()
+            self._rngs = [np.random.default_rng(s) for s in seed]
+            self._drawn = [np.zeros(0, np.int64) for _ in seed]
+            self._pos = [0 for _ in seed]
+        else:
+            super().reset(seed=seed)
+            if seed is not None:
+                self._rngs = None
         options = options or {}
         unknown = set(options) - {"occupancy", "delivered"}
         if unknown:
@@ -112,15 +130,32 @@ class RobotCellVectorEnv(VectorEnv):
         n = self.num_envs
         self._state = np.full(n, start, np.int64)
         if self.start == "random" and not options:
-            self._state[:] = self._random_starts(n)
+            self._state[:] = self._random_starts(np.arange(n))
         self._steps = np.zeros(n, np.int32)
         self._by_robot = np.zeros((n, 2), np.int64)
         self._prev_done = np.zeros(n, bool)
         rpr = np.zeros((n, 2), np.float32)
         return self.tables.obs[self._state], self._infos(rpr)
 
-    def _random_starts(self, n: int) -> np.ndarray:
-        d = random_delivered(self.tables, self.np_random, n)
+    def _random_starts(self, cells: np.ndarray) -> np.ndarray:
+        """Random starting states of `cells` (indices).  With one generator
+        per group, each group draws from its own, 1024 starts at a time, so
+        a group's starts depend only on its own cells."""
+        if self._rngs is None:
+            return self._encode(
+                random_delivered(self.tables, self.np_random, len(cells))
+            )
+        size = self.num_envs // len(self._rngs)
+        out = np.empty(len(cells), np.int64)
+        for i, g in enumerate(cells // size):
+            if self._pos[g] == len(self._drawn[g]):
+                d = random_delivered(self.tables, self._rngs[g], 1024)
+                self._drawn[g], self._pos[g] = self._encode(d), 0
+            out[i] = self._drawn[g][self._pos[g]]
+            self._pos[g] += 1
+        return out
+
+    def _encode(self, d: np.ndarray) -> np.ndarray:
         return N_OCC * (d[:, 0] + (self.tables.target + 1) * d[:, 1])
 
     def _check_actions(self, action: Any) -> np.ndarray:
@@ -158,7 +193,7 @@ class RobotCellVectorEnv(VectorEnv):
         done = self._prev_done
         if done.any():  # next-step autoreset: these cells ignore their action
             state[done] = (
-                self._random_starts(int(done.sum()))
+                self._random_starts(np.flatnonzero(done))
                 if self.start == "random"
                 else self._start
             )
