@@ -5,7 +5,8 @@ dispatches, so a command's options live beside the code they drive:
 
     train robot-cell ...   gmrl_lite.a2c           (the two-robot A2C)
     train ENV_ID ...       gmrl_lite.ppo           (PPO on Gymnasium envs)
-    study NAME ...         gmrl_lite.studies.NAME  (a full study into data/)
+    study robot-cell ...   gmrl_lite.cell_study    (the paper's robot-cell study)
+    study NAME ...         gmrl_lite.studies.NAME  (a PPO study into data/)
     sweep SPEC ...         gmrl_lite.sweep         (a hyperparameter sweep)
     bench NAME ...         gmrl_lite.bench.NAME    (a benchmark)
 """
@@ -44,7 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("env", help="robot-cell, or a Gymnasium id such as CartPole-v1")
     study = sub.add_parser("study", help="run a full study and store it under data/")
     study.add_argument(
-        "name", choices=_modules("gmrl_lite.studies"), help="which study"
+        "name",
+        choices=["robot-cell", *_modules("gmrl_lite.studies")],
+        help="which study",
     )
     sub.add_parser("sweep", help="run a hyperparameter sweep from a spec file")
     bench = sub.add_parser("bench", help="run a benchmark and print its figures")
@@ -59,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.env == "robot-cell":
             return _run("gmrl_lite.a2c", extra)
         return _run("gmrl_lite.ppo", [args.env, *extra])
+    if args.command == "study" and args.name == "robot-cell":
+        return _run("gmrl_lite.cell_study", [*args.rest, *rest])
     if args.command == "study":
         return _run(
             f"gmrl_lite.studies.{args.name.replace('-', '_')}", [*args.rest, *rest]

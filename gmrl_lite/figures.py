@@ -25,10 +25,10 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from gmrl_lite.cell_study import DEFAULT_OUT, METHODS, setting
 from gmrl_lite.envs.optimal import optimal_task_time
 from gmrl_lite.plots import METHOD_COLORS
-from gmrl_lite.stats import bootstrap_ci, iqm
-from gmrl_lite.studies.robot_cell import DEFAULT_OUT, METHODS, setting
+from gmrl_lite.stats import bin_edges, iqm_band
 
 TAGS = ["key", "group", "setting", "method", "network", "lam", "seed"]
 """The run columns added to every per-run table."""
@@ -82,9 +82,9 @@ class Study:
 
     @cached_property
     def optimum(self) -> int:
-        """The optimal task time as the runs stored it (else computed: ~2 s)."""
-        path = self.root / "runs" / self.summary.key.iloc[0] / "summary.json"
-        stored = json.loads(path.read_text()).get("optimal_task_time")
+        """The optimal task time as the runs stored it (else computed: ~0.1 s)."""
+        path = self.root / "runs" / f"{self.summary.key.iloc[0]}.json"
+        stored = json.loads(path.read_text())["summary"].get("optimal_task_time")
         return int(stored) if stored is not None else optimal_task_time()
 
 
@@ -95,39 +95,11 @@ def load_study(root: str | Path = DEFAULT_OUT) -> Study:
     if not path.is_file():
         raise FileNotFoundError(
             f"no robot-cell study at {root}: {path} is missing "
-            f"(make it with `python -m gmrl_lite study robot-cell --out {root}`)"
+            f"(make it with `python -m gmrl_lite study robot-cell`)"
         )
     summary = pd.read_csv(path)
     summary["setting"] = summary.apply(setting, axis=1)
     return Study(root, summary)
-
-
-def _bin(x: pd.Series, bin: float) -> pd.Series:
-    """The right edge of each value's bin: (0, bin] -> bin, (bin, 2·bin] -> 2·bin."""
-    return -(-x // bin) * bin
-
-
-def iqm_band(
-    df: pd.DataFrame,
-    x: str,
-    y: str,
-    by: str = "setting",
-    unit: str = "seed",
-    bin: float | None = None,
-) -> pd.DataFrame:
-    """Per (by, x): the mean of `y` within each unit, then the IQM over the
-    units and its 95 % bootstrap CI; `n` counts the units.  With `bin`, x is
-    first replaced by the right edge of its bin.  NaN y are left out."""
-    d = df[[by, x, unit, y]].dropna(subset=[y])
-    if bin is not None:
-        d = d.assign(**{x: _bin(d[x], bin)})
-    per_unit = d.groupby([by, x, unit], sort=True, observed=True)[y].mean()
-    rows = []
-    for (b, at), values in per_unit.groupby(level=[0, 1], sort=True, observed=True):
-        v = values.to_numpy(float)
-        low, high = bootstrap_ci(v)
-        rows.append((b, at, iqm(v), low, high, len(v)))
-    return pd.DataFrame(rows, columns=[by, x, "iqm", "low", "high", "n"])
 
 
 def _style(name: str) -> dict[str, str]:
@@ -234,7 +206,7 @@ def fig_gradients(study: Study, methods: Sequence[str] = METHODS) -> Figure:
     and the max per bin (F-/U-WGM spike at their mask recomputations)."""
     up = study.updates[study.updates.setting.isin(methods)]
     mean = iqm_band(up, "episode", "update_abs_sum", bin=BIN)
-    peak = up.assign(episode=_bin(up.episode, BIN))
+    peak = up.assign(episode=bin_edges(up.episode, BIN))
     peak = peak.groupby(["setting", "seed", "episode"]).update_abs_max.max()
     peak = iqm_band(peak.reset_index(), "episode", "update_abs_max")
     fig, axes = _panels()

@@ -274,16 +274,35 @@ LIVE_PANELS = {
 def schedule_points(result: object) -> list[int]:
     """The training episodes at which a run's schedule fired (F-/U-WGM mask
     recomputations, AM-WGM λ changes): η_start + k·η_repeat up to the end."""
-    opt = result.trainer.opts[0]  # type: ignore[attr-defined]
-    group, start = opt.param_groups[0], opt.run_state()["start"]
-    if start is None or group["method"] in ("wogm", "m-wgm"):
+    config, start = result.config, result.schedule["start"]  # type: ignore[attr-defined]
+    if start is None or config.method in ("wogm", "m-wgm"):
         return []
-    return list(range(int(start), result.config.episodes + 1, group["eta_repeat"]))  # type: ignore[attr-defined]
+    return list(range(int(start), config.episodes + 1, config.eta_repeat))
 
 
-def _first_robot(table: pd.DataFrame) -> pd.DataFrame:
-    """The rows of the table's first robot (all rows of an empty table)."""
-    return table[table.robot == table.robot.iloc[0]] if len(table) else table
+def _live_curve(result: object, panel: str, window: int) -> pd.DataFrame:
+    """One run's curve of a live panel: columns x (training episode), y."""
+    ep = result.episodes  # type: ignore[attr-defined]
+    ep = ep[ep.phase == "train"]
+    up = result.updates  # type: ignore[attr-defined]
+    up = up[up.robot == "scara"]
+    if panel == "success":
+        y = ep.success.astype(float).rolling(
+            max(1, min(window, len(ep))), min_periods=1
+        )
+        return pd.DataFrame({"x": ep.episode, "y": y.mean()})
+    if panel == "lam":
+        return pd.DataFrame({"x": ep.episode, "y": ep.lam_scara})
+    if panel == "update_abs_sum":
+        return pd.DataFrame({"x": up.episode, "y": up.update_abs_sum})
+    if panel == "update_std":
+        y = up.update_abs_sum.rolling(max(2, min(window, len(up))), min_periods=2).std()
+        return pd.DataFrame({"x": up.episode, "y": y})
+    la = result.layers  # type: ignore[attr-defined]
+    if result.config.method == "wogm" or not len(la):  # type: ignore[attr-defined]
+        return pd.DataFrame({"x": [], "y": []})  # WOGM has no mask
+    la = la[la.robot == "scara"].groupby("episode")[panel].mean()
+    return pd.DataFrame({"x": la.index, "y": la.to_numpy()})
 
 
 def plot_live_runs(
@@ -294,9 +313,13 @@ def plot_live_runs(
     points: bool = True,
     title: str | None = None,
 ) -> Figure:
-    """Side-by-side panels of a few live robot-cell runs (`{label: RunResult}`)
-    over training episodes; `points`: dotted lines at each run's schedule
+    """Side-by-side panels of live robot-cell runs over training episodes,
+    `{label: RunResult or a list of them}`: a list (several seeds) is drawn
+    as the IQM over its seeds with a 95 % bootstrap band, per bin of about a
+    60th of the run.  `points`: dotted lines at a single run's schedule
     points (where F-/U-WGM recompute the mask)."""
+    from gmrl_lite.stats import iqm_band
+
     unknown = [p for p in panels if p not in LIVE_PANELS]
     if unknown:
         raise ValueError(
@@ -305,34 +328,33 @@ def plot_live_runs(
     fig, axes = plt.subplots(
         1, len(panels), figsize=(4.6 * len(panels), 3.3), squeeze=False
     )
-    methods = [r.config.method for r in results.values()]  # type: ignore[attr-defined]
-    for i, (label, result) in enumerate(results.items()):
-        method = result.config.method  # type: ignore[attr-defined]
-        # the method's colour, unless a method runs twice: then one per run
+    groups = {k: v if isinstance(v, list | tuple) else [v] for k, v in results.items()}
+    methods = [runs[0].config.method for runs in groups.values()]  # type: ignore[attr-defined]
+    for i, (label, runs) in enumerate(groups.items()):
+        # the method's colour, unless a method runs twice: then one per label
         distinct = len(set(methods)) == len(methods)
-        color = METHOD_COLORS.get(method) if distinct else f"C{i}"
-        ep = result.episodes  # type: ignore[attr-defined]
-        ep = ep[ep.phase == "train"]
-        up = _first_robot(result.updates)  # type: ignore[attr-defined]
-        layers = _first_robot(result.layers)  # type: ignore[attr-defined]
-        layers = layers.groupby("episode").mean(numeric_only=True)
-        roll = max(1, min(window, len(ep)))
+        color = METHOD_COLORS.get(methods[i]) if distinct else f"C{i}"
+        episodes = runs[0].config.episodes  # type: ignore[attr-defined]
         for ax, panel in zip(axes[0], panels, strict=True):
-            if panel == "success":
-                y = ep.success.astype(float).rolling(roll, min_periods=1).mean()
-                ax.plot(ep.episode, y, label=label, color=color)
-            elif panel == "update_abs_sum":
-                ax.plot(up.episode, up.update_abs_sum, label=label, color=color, lw=0.6)
-            elif panel == "update_std":
-                r = max(2, min(window, len(up)))
-                y = up.update_abs_sum.rolling(r, min_periods=2).std()
-                ax.plot(up.episode, y, label=label, color=color)
-            elif panel == "lam":
-                ax.plot(ep.episode, ep.lam_scara, label=label, color=color)
-            elif method != "wogm" and panel in layers:  # WOGM has no mask
-                ax.plot(layers.index, layers[panel], label=label, color=color)
-            if points and panel in ("update_abs_sum", "lam"):
-                for p in schedule_points(result):
+            curves = [
+                _live_curve(r, panel, window).assign(seed=k) for k, r in enumerate(runs)
+            ]
+            df = pd.concat(curves).dropna().assign(label=label)
+            if not len(df):
+                continue
+            if len(runs) == 1:
+                lw = 0.6 if panel == "update_abs_sum" else 1.5
+                ax.plot(df.x, df.y, label=label, color=color, lw=lw)
+            else:
+                band = iqm_band(df, "x", "y", by="label", bin=max(1, episodes // 60))
+                ax.plot(
+                    band.x, band.iqm, label=f"{label} (IQM of {len(runs)})", color=color
+                )
+                ax.fill_between(
+                    band.x, band.low, band.high, color=color, alpha=0.2, lw=0
+                )
+            if points and len(runs) == 1 and panel in ("update_abs_sum", "lam"):
+                for p in schedule_points(runs[0]):
                     ax.axvline(p, color=color, ls=":", lw=0.8)
     for ax, panel in zip(axes[0], panels, strict=True):
         ax.set(xlabel="training episode", ylabel=LIVE_PANELS[panel])

@@ -65,6 +65,34 @@ def bootstrap_ci(
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
+def bin_edges(x: pd.Series, bin: float) -> pd.Series:
+    """The right edge of each value's bin: (0, bin] -> bin, (bin, 2·bin] -> 2·bin."""
+    return -(-x // bin) * bin
+
+
+def iqm_band(
+    df: pd.DataFrame,
+    x: str,
+    y: str,
+    by: str = "setting",
+    unit: str = "seed",
+    bin: float | None = None,
+) -> pd.DataFrame:
+    """Per (by, x): the mean of `y` within each unit, then the IQM over the
+    units and its 95 % bootstrap CI; `n` counts the units.  With `bin`, x is
+    first replaced by the right edge of its bin.  NaN y are left out."""
+    d = df[[by, x, unit, y]].dropna(subset=[y])
+    if bin is not None:
+        d = d.assign(**{x: bin_edges(d[x], bin)})
+    per_unit = d.groupby([by, x, unit], sort=True, observed=True)[y].mean()
+    rows = []
+    for (b, at), values in per_unit.groupby(level=[0, 1], sort=True, observed=True):
+        v = values.to_numpy(float)
+        low, high = bootstrap_ci(v)
+        rows.append((b, at, iqm(v), low, high, len(v)))
+    return pd.DataFrame(rows, columns=[by, x, "iqm", "low", "high", "n"])
+
+
 def difference_ci(
     a: Sequence[float], b: Sequence[float], level: float = 0.95, seed: int = 0
 ) -> tuple[float, float]:

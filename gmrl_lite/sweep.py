@@ -7,6 +7,8 @@ config, the seeds, and blocks that grid or sample any config field:
     trainer = "robot-cell"            # robot-cell (A2C), ppo, or notebook
     out = "data/sweeps/robot_cell"    # relative to the working directory
     seeds = [0, 1, 2]                 # crossed with every point below
+    seed_block = 10                   # robot-cell: seeds k·10 … k·10+9 train as one batch
+    tables = true                     # robot-cell: keep each run's tables (runs/<key>/)
 
     [base]                            # fixed fields of every run
     episodes = 3000
@@ -25,6 +27,12 @@ config, the seeds, and blocks that grid or sample any config field:
 With `trainer = "notebook"` and `notebook = "path.ipynb"` the fields are the
 notebook's `parameters`; each run executes it with papermill and its
 `gmrl_lite.notebook.record` values become the run's results.
+
+Robot-cell runs that differ only in the seed train together, as one batched
+network, in fixed blocks of `seed_block` seeds (seed // seed_block names the
+block; the spec's seeds in it form it); the block is part of each run's
+config and key, so adding seeds adds blocks and keeps the runs made.  A
+block is the unit of work: it resumes whole.
 
 Every run is keyed by a hash of its full resolved config.  The driver writes
 each finished run atomically as `OUT/runs/<key>.json` (workers only compute
@@ -66,7 +74,18 @@ import pandas as pd
 from gmrl_lite.config import write_json, write_table
 
 TRAINERS = ("robot-cell", "ppo", "notebook")
-SPEC_KEYS = {"name", "trainer", "out", "seeds", "base", "grid", "sample", "notebook"}
+SPEC_KEYS = {
+    "name",
+    "trainer",
+    "out",
+    "seeds",
+    "seed_block",
+    "tables",
+    "base",
+    "grid",
+    "sample",
+    "notebook",
+}
 DISTRIBUTIONS = ("uniform", "log_uniform", "int_uniform")
 
 
@@ -86,6 +105,8 @@ class Spec:
     grid: list[dict[str, list[Any]]] = field(default_factory=list)
     sample: list[dict[str, Any]] = field(default_factory=list)
     notebook: str | None = None
+    seed_block: int = 1
+    tables: bool = False
 
     @classmethod
     def from_file(cls, path: str | Path) -> Spec:
@@ -139,6 +160,8 @@ class Spec:
             grid=list(grid),
             sample=list(sample),
             notebook=raw.get("notebook"),
+            seed_block=raw.get("seed_block", 1),
+            tables=raw.get("tables", False),
         )
 
     def points(self) -> list[dict[str, Any]]:
@@ -162,6 +185,13 @@ class Spec:
         ):
             raise SpecError(
                 f"seeds must be a non-empty list of integers >= 0, got {self.seeds!r}"
+            )
+        block = self.seed_block
+        if isinstance(block, bool) or not isinstance(block, int) or block < 1:
+            raise SpecError(f"seed_block must be an integer >= 1, got {block!r}")
+        if (block > 1 or self.tables) and self.trainer != "robot-cell":
+            raise SpecError(
+                "seed_block and tables are options of the robot-cell trainer"
             )
         if not self.grid and not self.sample:
             raise SpecError(
@@ -294,6 +324,10 @@ def _a2c_resolve(spec: Spec, point: dict[str, Any]) -> dict[str, Any]:
     from gmrl_lite.optim import GMAdam
 
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in point.items()}
+    seed, size = values.get("seed", 0), spec.seed_block
+    values["block"] = tuple(
+        sorted(s for s in {*spec.seeds, seed} if s // size == seed // size)
+    )
     config = A2CConfig(**values)
     # the GM settings are checked by the optimizer: build one on a dummy tensor
     GMAdam([torch.zeros(1, requires_grad=True)], **config.optimizer_kwargs())
@@ -398,24 +432,40 @@ def plan(spec: Spec) -> list[Run]:
 
 
 # -- running one config (in a worker: plain functions, picklable) ---------------------------
-def execute(trainer: str, config: dict[str, Any]) -> dict[str, Any]:
-    """Run one config; returns {"summary": flat metrics, "curve": rows,
-    "seconds", "host"}.  Runs in a worker process (one torch thread)."""
+def execute(
+    trainer: str, runs: list[tuple[str, dict[str, Any]]], tables: str | None = None
+) -> list[dict[str, Any]]:
+    """Run one unit of work, (key, config) pairs: one run, or a robot-cell
+    seed block trained at once.  Returns per run {"summary": flat metrics,
+    "curve": rows, "seconds" (the unit's wall time over its runs), "host"};
+    with `tables`, robot-cell runs also write TABLES/<key>/*.parquet.  Runs
+    in a worker process (one torch thread)."""
     import torch
 
     torch.set_num_threads(1)
     started = time.perf_counter()
-    summary, curve = {
-        "robot-cell": _run_a2c,
-        "ppo": _run_ppo,
-        "notebook": _run_notebook,
-    }[trainer](config)
-    return {
-        "summary": summary,
-        "curve": curve,
-        "seconds": time.perf_counter() - started,
-        "host": socket.gethostname(),
-    }
+    if trainer == "robot-cell":
+        outs = _run_a2c(runs, tables)
+    else:
+        outs = [{"ppo": _run_ppo, "notebook": _run_notebook}[trainer](runs[0][1])]
+    seconds = (time.perf_counter() - started) / len(runs)
+    host = socket.gethostname()
+    return [
+        {"summary": s, "curve": c, "seconds": seconds, "host": host} for s, c in outs
+    ]
+
+
+def units(trainer: str, runs: list[Run]) -> list[list[Run]]:
+    """The units of work: robot-cell runs of one setting and seed block
+    together (their configs differ only in the seed), every other run alone."""
+    if trainer != "robot-cell":
+        return [[r] for r in runs]
+    groups: dict[str, list[Run]] = {}
+    for r in runs:
+        setting = {k: v for k, v in r.config.items() if k != "seed"}
+        groups.setdefault(json.dumps(setting, sort_keys=True), []).append(r)
+    # block by block across the settings: a study cut short stays balanced
+    return sorted(groups.values(), key=lambda u: min(r.config["seed"] for r in u))
 
 
 def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -450,12 +500,23 @@ def robot_cell_curve(result: Any, bin_episodes: int = 50) -> list[dict[str, Any]
     return json.loads(curve.to_json(orient="records"))
 
 
-def _run_a2c(config: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    from gmrl_lite.a2c import A2CConfig, train
+def _run_a2c(
+    runs: list[tuple[str, dict[str, Any]]], tables: str | None
+) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
+    from gmrl_lite.a2c import A2CConfig, compact, train
 
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}
-    result = train(A2CConfig(**values), progress=False)
-    return _flat(result.summary), robot_cell_curve(result)
+    first = runs[0][1]
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in first.items()}
+    results = {r.config.seed: r for r in train(A2CConfig(**values), progress=False)}
+    outs = []
+    for key, config in runs:
+        result = results[config["seed"]]
+        if tables is not None:
+            (Path(tables) / key).mkdir(parents=True, exist_ok=True)
+            for name, table in compact(result).items():
+                write_table(Path(tables) / key / f"{name}.parquet", table)
+        outs.append((_flat(result.summary), robot_cell_curve(result)))
+    return outs
 
 
 def _run_ppo(config: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -596,42 +657,52 @@ def run_sweep(
     runs = plan(spec)
     out = spec.out
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    for stale in (out / "runs").glob(".*.tmp"):  # a driver killed mid-write
+    for stale in (out / "runs").glob("**/.*.tmp"):  # a driver killed mid-write
         stale.unlink(missing_ok=True)
     done = finished_keys(out, runs)
     todo = [r for r in runs if r.key not in done]
+    where = f"{executor} ({workers} workers)" if executor == "local" else executor
     print(
         f"{spec.name}: {len(runs)} runs, {len(runs) - len(todo)} already done, "
-        f"{len(todo)} to run on {executor} ({workers} workers)"
-        if executor == "local"
-        else f"{spec.name}: {len(runs)} runs, {len(runs) - len(todo)} already done, {len(todo)} to run on {executor}"
+        f"{len(todo)} to run on {where}"
     )
     started = time.perf_counter()
     provenance = _provenance(command)
     _write_provenance(spec, runs, 0, executor, workers, 0.0, provenance, session=False)
     bar = tqdm(total=len(todo), disable=not progress, unit="run", desc=spec.name)
+    tables = str(out / "runs") if spec.tables else None
     made, restarts = 0, 0
     try:
         while todo:
+            pending = {r.key for r in todo}
+            work = [
+                u for u in units(spec.trainer, runs) if pending & {r.key for r in u}
+            ]
             submit, completed, close = _executor(executor, workers)
-            futures = {submit(execute, spec.trainer, r.config): r for r in todo}
+            futures = {
+                submit(execute, spec.trainer, [(r.key, r.config) for r in u], tables): u
+                for u in work
+            }
             try:
                 for future in completed(list(futures)):
-                    run = futures[future]
-                    result = future.result()
-                    write_json(
-                        _run_file(out, run.key),
-                        {
-                            "key": run.key,
-                            "trainer": spec.trainer,
-                            "point": run.point,
-                            "config": run.config,
-                            **result,
-                            "provenance": provenance,
-                        },
-                    )
-                    made += 1
-                    bar.update(1)
+                    for run, result in zip(
+                        futures[future], future.result(), strict=True
+                    ):
+                        if run.key not in pending:
+                            continue  # finished before, in an earlier session
+                        write_json(
+                            _run_file(out, run.key),
+                            {
+                                "key": run.key,
+                                "trainer": spec.trainer,
+                                "point": run.point,
+                                "config": run.config,
+                                **result,
+                                "provenance": provenance,
+                            },
+                        )
+                        made += 1
+                        bar.update(1)
                 todo = []
             except Exception as err:
                 from concurrent.futures.process import BrokenProcessPool
@@ -701,7 +772,7 @@ def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
 
 
 def _provenance(command: list[str] | None) -> dict[str, Any]:
-    from gmrl_lite.a2c import provenance
+    from gmrl_lite.config import provenance
 
     return provenance(command)
 

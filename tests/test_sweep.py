@@ -226,6 +226,58 @@ def test_local_sweep_writes_each_run_once_and_resumes(tmp_path):
     )
 
 
+def test_seed_blocks_are_fixed_by_seed_and_part_of_each_runs_key(tmp_path):
+    from gmrl_lite.sweep import units
+
+    spec = tiny_spec(tmp_path / "out", seeds=[0, 1, 2, 3, 4], seed_block=2)
+    runs = plan(spec)
+    blocks = {(r.config["method"], r.config["seed"]): r.config["block"] for r in runs}
+    assert blocks["wogm", 0] == blocks["wogm", 1] == [0, 1]
+    assert blocks["m-wgm", 3] == [2, 3] and blocks["m-wgm", 4] == [4]
+    work = units("robot-cell", runs)
+    assert sorted(len(u) for u in work) == [1, 1, 2, 2, 2, 2]
+    assert all(len({r.config["method"] for r in u}) == 1 for u in work)
+    # more seeds add blocks: the runs of the full blocks keep their keys
+    more = plan(tiny_spec(tmp_path / "out", seeds=list(range(8)), seed_block=2))
+    kept = {r.key for r in runs} & {r.key for r in more}
+    assert kept == {r.key for r in runs if r.config["seed"] < 4}
+    with pytest.raises(SpecError, match="seed_block must be an integer >= 1"):
+        tiny_spec(tmp_path, seed_block=0).points()
+    with pytest.raises(SpecError, match="options of the robot-cell trainer"):
+        Spec.from_dict({"name": "p", "trainer": "ppo", "out": "x", "seed_block": 2,
+                        "grid": [{"env_id": ["CartPole-v1"]}]}).points()  # fmt: skip
+
+
+def test_a_seed_block_runs_at_once_keeps_tables_and_resumes_whole(tmp_path):
+    spec = tiny_spec(tmp_path / "out", seeds=[0, 1, 2], seed_block=2, tables=True)
+    table = run_sweep(spec, workers=2, progress=False)
+    assert len(table) == 6 and table.train_episodes.eq(TINY["episodes"]).all()
+    files = run_files(spec.out)
+    for key in table.key:
+        folder = spec.out / "runs" / key
+        episodes = pd.read_parquet(folder / "episodes.parquet")
+        assert len(episodes) == TINY["episodes"] + TINY["test_episodes"]
+        assert {p.name for p in folder.iterdir()} == {
+            "episodes.parquet", "updates.parquet", "layers.parquet"
+        }  # fmt: skip
+    # lose one run of a block: its block runs again, only the lost run is written,
+    # and it comes back with the same numbers (same block, same machine)
+    lost = next(r for r in plan(spec) if r.config["seed"] == 1)
+    (spec.out / "runs" / f"{lost.key}.json").unlink()
+    (spec.out / "results.csv").unlink()
+    run_sweep(spec, workers=1, progress=False)
+    again = run_files(spec.out)
+    assert set(again) == set(files)
+    for name, data in files.items():
+        if name != f"{lost.key}.json":
+            assert again[name] == data  # not rewritten
+    old, new = (
+        json.loads(files[f"{lost.key}.json"]),
+        json.loads(again[f"{lost.key}.json"]),
+    )
+    assert old["summary"] == new["summary"] and old["curve"] == new["curve"]
+
+
 @pytest.mark.slow
 def test_the_tables_are_the_record_when_the_run_files_are_gone(tmp_path):
     """A committed sweep has results.csv and curves.csv but no runs/ (a
@@ -465,6 +517,7 @@ def test_a_committed_grid_run_repeats_exactly_on_this_machine():
     assert set(results.key) == set(planned), "results.csv does not match the spec"
     row = results[results.method == "m-wgm"].sort_values("seed").iloc[0]
     config = {**planned[row.key].config, "episodes": 120, "test_episodes": 20}
-    first, second = (execute("robot-cell", config) for _ in range(2))
+    config["block"] = [config["seed"]]
+    first, second = (execute("robot-cell", [("k", config)])[0] for _ in range(2))
     assert first["summary"] == second["summary"]
     assert first["curve"] == second["curve"] and first["curve"]

@@ -136,9 +136,9 @@ def test_a2c_train_tells_a_progress_callback_of_every_episode():
     from gmrl_lite.a2c import A2CConfig, train
 
     steps = []
-    cfg = A2CConfig(episodes=3, test_episodes=2, num_envs=2, seed=0)
+    cfg = A2CConfig(episodes=3, test_episodes=2, num_envs=2, block=(0, 1))
     train(cfg, progress=steps.append)
-    assert sum(steps) == 5 and all(n > 0 for n in steps)
+    assert sum(steps) == 2 * 5 and all(n > 0 for n in steps)
 
 
 @pytest.fixture(scope="module")
@@ -168,10 +168,26 @@ def test_live_runs_plot_a_run_too_short_for_layer_measurements():
     from gmrl_lite.plots import plot_live_runs
 
     cfg = A2CConfig(method="m-wgm", episodes=2, test_episodes=1, num_envs=1)
-    result = train(cfg, progress=False)
+    (result,) = train(cfg, progress=False)
     assert result.layers.empty
     fig = plot_live_runs({"short": result}, ("success", "mean_momentum", "lam"))
     texts = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert texts == ["no data: the run is too short"]
     assert fig.axes[0].lines and fig.axes[2].lines
+    plt.close(fig)
+
+
+def test_live_runs_draw_several_seeds_as_an_iqm_with_a_band():
+    from gmrl_lite.a2c import A2CConfig, train
+    from gmrl_lite.plots import plot_live_runs
+
+    cfg = A2CConfig(method="m-wgm", block=(0, 1, 2), episodes=30, test_episodes=1,
+                    num_envs=2, layer_stats_every=2)  # fmt: skip
+    results = train(cfg, progress=False)
+    fig = plot_live_runs(
+        {"m-wgm": results, "one": results[0]}, ("success", "mean_momentum")
+    )
+    for ax in fig.axes:
+        assert [line.get_label() for line in ax.lines] == ["m-wgm (IQM of 3)", "one"]
+        assert len(ax.collections) == 1  # the band of the three seeds
     plt.close(fig)

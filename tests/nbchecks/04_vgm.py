@@ -9,6 +9,7 @@ PARAMETERS = {
     "ETA_START": 5,
     "ETA_REPEAT": 10,
     "LIVE_EPISODES": 4,
+    "LIVE_SEEDS": 2,
 }
 BAD_PARAMETERS = {"ETA_REPEAT": 0}
 BAD_MESSAGE = "parameter ETA_REPEAT must be in"

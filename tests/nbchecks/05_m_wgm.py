@@ -9,6 +9,7 @@ PARAMETERS = {
     "ZETA_FAST": 0.9,
     "ZETA_SLOW": 0.999,
     "LIVE_EPISODES": 4,
+    "LIVE_SEEDS": 2,
 }
 BAD_PARAMETERS = {"ZETA_FAST": 1.0}
 BAD_MESSAGE = "parameter ZETA_FAST must be in"

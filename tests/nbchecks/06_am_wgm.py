@@ -11,6 +11,7 @@ PARAMETERS = {
     "ETA_START": 5,
     "ETA_REPEAT": 5,
     "LIVE_EPISODES": 4,
+    "LIVE_SEEDS": 2,
 }
 BAD_PARAMETERS = {"ALPHA": -0.1}
 BAD_MESSAGE = "parameter ALPHA must be in"

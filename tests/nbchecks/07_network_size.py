@@ -7,6 +7,7 @@ PARAMETERS = {
     "SEED": 0,
     "LAM": 0.5,
     "LIVE_EPISODES": 4,
+    "LIVE_SEEDS": 2,
 }
 BAD_PARAMETERS = {"LAM": -1}
 BAD_MESSAGE = "parameter LAM must be in"

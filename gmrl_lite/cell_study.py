@@ -1,0 +1,369 @@
+"""The paper's robot-cell study: its runs, their settings, and the paper's
+claims judged from them (`python -m gmrl_lite study robot-cell`).
+
+The runs are the sweep spec `sweeps/robot_cell_study.toml` (WOGM, F-, U-,
+M- and AM-WGM on the paper's 2×10 network, and the robustness runs on a
+3×20 network, 30 seeds each, 5000 training + 4000 test episodes), run by
+the sweep engine into `data/robot_cell/` (results.csv, curves.csv and per
+run `runs/<key>.json` and `runs/<key>/{episodes,updates,layers}.parquet`,
+see `a2c.compact`).  From them this module writes:
+
+- `summary.csv`: one row per run (group, setting, seed, headline figures,
+  spike ratio);
+- `table.csv`: per setting, IQM and 95 % bootstrap CI of the figures;
+- `claims.csv`: each detailed comparison, ours − other with a 95 % CI;
+- `reproduction.csv`: the paper's claims, each with its verdict.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from gmrl_lite.config import write_table
+from gmrl_lite.stats import (
+    bootstrap_ci,
+    difference_ci,
+    iqm,
+    probability_of_improvement,
+    verdict,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC = ROOT / "sweeps" / "robot_cell_study.toml"
+DEFAULT_OUT = ROOT / "data" / "robot_cell"
+METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
+
+
+def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
+    """One row per finished run of the study in `root`: key, group, method,
+    λ, network, seed, seconds, the train_* and test_* figures, spike ratio."""
+    from gmrl_lite.sweep import load
+
+    results, _ = load(root)
+    rows = []
+    for _, r in results.iterrows():
+        config = json.loads((root / "runs" / f"{r.key}.json").read_text())["config"]
+        network = "x".join(map(str, config["body"]))
+        updates = pd.read_parquet(root / "runs" / r.key / "updates.parquet")
+        first = r.get("train_first_success_episode")
+        rows.append(
+            {
+                "key": r.key,
+                "group": "methods" if network == "10x10" else "network size",
+                "method": config["method"],
+                "lam": config["lam"],
+                "network": network,
+                "seed": config["seed"],
+                "seconds": r.seconds,
+                **{
+                    k: r[k]
+                    for k in results.columns
+                    if k.startswith(("train_", "test_"))
+                },
+                "spike_ratio": spike_ratio(
+                    updates,
+                    None if pd.isna(first) else int(first),
+                    config["eta_repeat"],
+                    config["episodes"],
+                ),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def spike_ratio(
+    updates: pd.DataFrame,
+    first_success: int | None,
+    eta_repeat: int = 1000,
+    episodes: int = 5000,
+    before: int = 100,
+    after: int = 20,
+) -> float | None:
+    """How much Σ|M∘u| jumps at the schedule's recomputations: at each point
+    p = first success + k·η_repeat (k ≥ 1; at k = 0 the first mask only
+    switches on), the largest update in the `after` episodes from p over the
+    median update of the `before` episodes up to p, averaged over points.
+    For WOGM the same points are a control: no mask changes there."""
+    if first_success is None or pd.isna(first_success):
+        return None
+    by_episode = updates.groupby("episode").agg(
+        typical=("update_abs_sum", "mean"), peak=("update_abs_max", "max")
+    )
+    ratios = []
+    point = int(first_success) + eta_repeat
+    while point + after <= episodes:
+        typical = by_episode.typical.loc[point - before : point - 1].median()
+        peak = by_episode.peak.loc[point : point + after].max()
+        if typical > 0:
+            ratios.append(float(peak / typical))
+        point += eta_repeat
+    return float(sum(ratios) / len(ratios)) if ratios else None
+
+
+def setting(row: pd.Series) -> str:
+    """A readable name of a run's setting: method, λ for the large network."""
+    if row["network"] == "10x10":
+        return row["method"]
+    return f"{row['method']} {row['network']}" + (
+        f" λ={row['lam']}" if row["method"] != "wogm" else ""
+    )
+
+
+def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
+    """Per setting, over seeds: IQM and 95 % bootstrap CI of the headline
+    figures.  A run that never converged (100-episode success rate ≥ 0.9)
+    counts as converging at `episodes_limit` + 1 (a censored value, so the
+    IQM is a lower bound there)."""
+    summary = summary.copy()
+    summary["setting"] = summary.apply(setting, axis=1)
+    summary["converged"] = summary["train_converged_episode"].fillna(episodes_limit + 1)
+    figures = {
+        "converged": "episode the 100-episode training success rate first reached 0.9",
+        "train_first_success_episode": "first successful training episode",
+        "test_success_rate": "share of the 4000 test episodes that complete 20 + 20",
+        "test_reward_scara": "mean test reward per episode (each robot gets the team reward)",
+        "test_task_time_median": "median steps of the successful test episodes (optimum 83)",
+        "test_wp_per_episode": "work pieces delivered per test episode",
+    }
+    rows = []
+    for name, group in summary.groupby("setting", sort=False):
+        row: dict[str, object] = {"setting": name, "seeds": len(group)}
+        for col in figures:
+            x = group[col].dropna().to_numpy(float)
+            if len(x) == 0:
+                continue
+            lo, hi = bootstrap_ci(x)
+            row[f"{col}_iqm"], row[f"{col}_lo"], row[f"{col}_hi"] = iqm(x), lo, hi
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def claims(summary: pd.DataFrame) -> pd.DataFrame:
+    """The paper's robot-cell claims that a run's summary can judge, each as
+    (ours − other) with a 95 % bootstrap CI and P(improvement)."""
+    summary = summary.copy()
+    summary["setting"] = summary.apply(setting, axis=1)
+    summary["converged"] = summary["train_converged_episode"].fillna(5001)
+    by = {k: g for k, g in summary.groupby("setting")}
+    out = []
+
+    def compare(claim: str, a: str, b: str, col: str, higher: bool) -> None:
+        if a not in by or b not in by:
+            return
+        x, y = by[a][col].dropna().to_numpy(float), by[b][col].dropna().to_numpy(float)
+        if len(x) == 0 or len(y) == 0:
+            return
+        lo, hi = difference_ci(x, y)
+        p = (
+            probability_of_improvement(x, y)
+            if higher
+            else probability_of_improvement(-x, -y)
+        )
+        v = (
+            verdict(lo, hi, better_is_higher=higher)
+            if min(len(x), len(y)) >= 2
+            else "too few seeds"
+        )
+        out.append(
+            {
+                "claim": claim,
+                "a": a,
+                "b": b,
+                "figure": col,
+                "difference": float(x.mean() - y.mean()),
+                "ci_low": lo,
+                "ci_high": hi,
+                "p_improvement": p,
+                "verdict": v,
+            }
+        )
+
+    for m in METHODS[1:]:
+        compare(f"{m} converges faster than wogm", m, "wogm", "converged", higher=False)
+        compare(
+            f"{m} collects more test reward than wogm",
+            m,
+            "wogm",
+            "test_reward_scara",
+            higher=True,
+        )
+    for m in ("f-wgm", "u-wgm", "m-wgm"):  # (against wogm: above)
+        compare(
+            f"am-wgm collects more test reward than {m}",
+            "am-wgm",
+            m,
+            "test_reward_scara",
+            higher=True,
+        )
+    for m in ("wogm", "f-wgm", "u-wgm", "am-wgm"):
+        compare(
+            f"m-wgm has a shorter test task time than {m}",
+            "m-wgm",
+            m,
+            "test_task_time_median",
+            higher=False,
+        )
+    for m in ("f-wgm", "u-wgm"):
+        compare(
+            f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)",
+            m,
+            "wogm",
+            "spike_ratio",
+            higher=True,
+        )
+    for name, small, big in (
+        ("wogm", "wogm", "wogm 20x20x20"),
+        ("m-wgm λ=0.5", "m-wgm", "m-wgm 20x20x20 λ=0.5"),
+    ):
+        compare(
+            f"{name} collects less test reward on 3×20 than on 2×10",
+            small,
+            big,
+            "test_reward_scara",
+            higher=True,
+        )
+        compare(
+            f"{name} converges later on 3×20 than on 2×10",
+            small,
+            big,
+            "converged",
+            higher=False,
+        )
+    for lam in (0.5, 0.75):
+        big = f"m-wgm 20x20x20 λ={lam}"
+        compare(
+            f"with 3×20, {big} collects more test reward than wogm 3×20",
+            big,
+            "wogm 20x20x20",
+            "test_reward_scara",
+            higher=True,
+        )
+    return pd.DataFrame(out)
+
+
+REPRODUCTION = (
+    # (the paper's claim, the detailed comparisons (claims()) that test it)
+    (
+        "GM methods converge faster than WOGM",
+        [f"{m} converges faster than wogm" for m in METHODS[1:]],
+    ),
+    (
+        "AM-WGM collects the most reward",
+        [f"am-wgm collects more test reward than {m}" for m in METHODS[:4]],
+    ),
+    (
+        "WOGM collects the least reward",
+        [f"{m} collects more test reward than wogm" for m in METHODS[1:]],
+    ),
+    (
+        "M-WGM gives the best task time",
+        [
+            f"m-wgm has a shorter test task time than {m}"
+            for m in METHODS
+            if m != "m-wgm"
+        ],
+    ),
+    (
+        "F-/U-WGM show gradient spikes at mask updates",
+        [
+            f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)"
+            for m in ("f-wgm", "u-wgm")
+        ],
+    ),
+    (
+        "a larger network (3×20) hurts WOGM",
+        [
+            "wogm collects less test reward on 3×20 than on 2×10",
+            "wogm converges later on 3×20 than on 2×10",
+        ],
+    ),
+    (
+        "M-WGM beats WOGM on the larger network",
+        [
+            f"with 3×20, m-wgm 20x20x20 λ={lam} collects more test reward than wogm 3×20"
+            for lam in (0.5, 0.75)
+        ],
+    ),
+)
+
+
+def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
+    """One row per claim of the paper about the robot cell: the detailed
+    comparisons behind it (each ours − other [95 % CI]) and a verdict:
+    reproduced (all hold), partly (some), not reproduced (none), or
+    contradicted (none holds and some go the other way)."""
+    by = claim_table.set_index("claim") if len(claim_table) else pd.DataFrame()
+    rows = []
+    for claim, parts in REPRODUCTION:
+        found = [by.loc[p] for p in parts if p in by.index]
+        verdicts = [f["verdict"] for f in found]
+        held = verdicts.count("reproduced")
+        if not found:
+            verdict_ = "not tested"
+        elif held == len(found):
+            verdict_ = "reproduced"
+        elif held:
+            verdict_ = "partly"
+        elif "contradicted" in verdicts:
+            verdict_ = "contradicted"
+        else:
+            verdict_ = "not reproduced"
+        evidence = "; ".join(
+            f"{f.name} ({f['figure']}): {f['difference']:.3g} "
+            f"[{f['ci_low']:.3g}, {f['ci_high']:.3g}] → {f['verdict']}"
+            for f in found
+        )
+        rows.append(
+            {
+                "claim": claim,
+                "comparisons": len(found),
+                "held": held,
+                "verdict": verdict_,
+                "evidence": evidence,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def write_report(root: Path = DEFAULT_OUT, episodes: int = 5000) -> pd.DataFrame:
+    """(Re)write summary.csv, table.csv, claims.csv and reproduction.csv of
+    the study in `root` from its finished runs; returns the summary."""
+    summary = summary_frame(root)
+    write_table(root / "summary.csv", summary)
+    write_table(root / "table.csv", report(summary, episodes))
+    claim_table = claims(summary)
+    write_table(root / "claims.csv", claim_table)
+    write_table(root / "reproduction.csv", reproduction(claim_table))
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m gmrl_lite study robot-cell [--workers N] [--report-only]`."""
+    from gmrl_lite.sweep import Spec, run_sweep
+
+    parser = argparse.ArgumentParser(
+        prog="python -m gmrl_lite study robot-cell", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="local processes (default: all cores)"
+    )
+    parser.add_argument("--report-only", action="store_true",
+                        help="only rewrite the report tables from the finished runs")  # fmt: skip
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
+    spec = Spec.from_file(SPEC)
+    spec.out = ROOT / spec.out
+    if not args.report_only:
+        command = ["python", "-m", "gmrl_lite", "study", "robot-cell", *(argv or [])]
+        run_sweep(
+            spec, workers=args.workers, progress=not args.no_progress, command=command
+        )
+    summary = write_report(spec.out, spec.base.get("episodes", 5000))
+    print(f"{len(summary)} runs: {spec.out / 'reproduction.csv'}")
+    return 0

@@ -1,0 +1,110 @@
+"""The paper's robot-cell study: its spec has the paper's runs, and the
+report tables follow from the runs the sweep engine made."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gmrl_lite import cell_study
+from gmrl_lite.sweep import Spec, plan, run_sweep
+
+
+def test_the_study_has_the_papers_runs():
+    runs = plan(Spec.from_file(cell_study.SPEC))
+    small = [r.config for r in runs if r.config["body"] == [10, 10]]
+    assert sorted({c["method"] for c in small}) == sorted(cell_study.METHODS)
+    assert len(small) == 5 * 30
+    large = [r.config for r in runs if r.config["body"] == [20, 20, 20]]
+    assert len(large) == 3 * 30 and all(c["head"] == [20, 20, 20] for c in large)
+    assert {(c["method"], c["lam"]) for c in large} == {
+        ("wogm", 0.5),
+        ("m-wgm", 0.5),
+        ("m-wgm", 0.75),
+    }
+    assert all(
+        c["episodes"] == 5000 and c["test_episodes"] == 4000 for c in small + large
+    )
+    assert {tuple(c["block"]) for c in small} == {
+        tuple(range(k, k + 10)) for k in (0, 10, 20)
+    }
+    assert len({r.key for r in runs}) == 240
+
+
+def test_the_report_follows_from_the_finished_runs(tmp_path):
+    spec = Spec.from_file(cell_study.SPEC)
+    spec.out, spec.seeds, spec.seed_block = tmp_path, [0], 1
+    spec.base = dict(episodes=12, test_episodes=4, num_envs=2, test_num_envs=2)
+    run_sweep(spec, workers=2, progress=False)
+    summary = cell_study.write_report(tmp_path, episodes=12)
+    assert len(summary) == 8 and summary.key.is_unique
+    assert set(summary.group) == {"methods", "network size"}
+    assert (summary.network[summary.group == "network size"] == "20x20x20").all()
+    table = pd.read_csv(tmp_path / "table.csv")
+    assert len(table) == 8 and table.seeds.eq(1).all()  # one row per setting
+    assert {"test_success_rate_iqm", "test_success_rate_lo", "converged_iqm"} <= set(
+        table.columns
+    )
+    claims = pd.read_csv(tmp_path / "claims.csv")
+    assert (claims.verdict == "too few seeds").all()  # one seed cannot judge a claim
+    reproduction = pd.read_csv(tmp_path / "reproduction.csv")
+    assert len(reproduction) == len(cell_study.REPRODUCTION)
+    key = summary.key.iloc[0]
+    up = pd.read_parquet(tmp_path / "runs" / key / "updates.parquet")
+    assert {"episode", "robot", "update_abs_sum", "update_abs_max"} <= set(up.columns)
+    assert (up.update_abs_max >= up.update_abs_sum).all()
+    prov = json.loads((tmp_path / "PROVENANCE.json").read_text())
+    assert prov["runs"] == prov["runs_finished"] == 8
+
+
+def test_spike_ratio_measures_the_jump_after_each_recomputation():
+    from gmrl_lite.cell_study import spike_ratio
+
+    episodes = np.arange(1, 3001)
+    mean = np.ones(len(episodes))
+    peak = np.ones(len(episodes))
+    for point in (1100, 2100):  # first success 100, η_repeat 1000
+        peak[point + 4] = 3.0  # a spike 4 episodes after the recomputation
+    updates = pd.DataFrame(
+        {"episode": episodes, "update_abs_sum": mean, "update_abs_max": peak}
+    )
+    assert spike_ratio(updates, 100, 1000, 3000) == pytest.approx(3.0)
+    assert spike_ratio(updates, None, 1000, 3000) is None
+    assert spike_ratio(updates, 2990, 1000, 3000) is None  # no point after the first
+    flat = updates.assign(update_abs_max=1.0)
+    assert spike_ratio(flat, 100, 1000, 3000) == pytest.approx(1.0)
+
+
+def test_reproduction_verdicts_follow_their_comparisons():
+    from gmrl_lite.cell_study import REPRODUCTION, reproduction
+
+    claim, parts = REPRODUCTION[0]
+
+    def table(verdicts):
+        return pd.DataFrame(
+            {
+                "claim": parts[: len(verdicts)],
+                "figure": "converged",
+                "difference": -1.0,
+                "ci_low": -2.0,
+                "ci_high": 0.5,
+                "verdict": verdicts,
+            }
+        )
+
+    def verdict_of(verdicts):
+        out = reproduction(table(verdicts)).set_index("claim")
+        return out.loc[claim, "verdict"], out.loc[claim, "held"]
+
+    n = len(parts)
+    assert verdict_of(["reproduced"] * n) == ("reproduced", n)
+    assert verdict_of(["reproduced"] + ["inconclusive"] * (n - 1)) == ("partly", 1)
+    assert verdict_of(["inconclusive"] * n)[0] == "not reproduced"
+    assert (
+        verdict_of(["contradicted"] + ["inconclusive"] * (n - 1))[0] == "contradicted"
+    )
+    others = reproduction(table(["reproduced"])).set_index("claim")
+    assert others.loc[REPRODUCTION[-1][0], "verdict"] == "not tested"
