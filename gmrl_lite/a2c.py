@@ -56,16 +56,25 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 import torch
 from torch import nn
 
-from gmrl_lite.config import add_arguments, from_arguments, provenance, write_json
+from gmrl_lite.cell_records import (
+    EPISODE_COLUMNS,
+    LAYER_STATS,
+    ROBOTS,
+    EpisodeLog,
+    RunResult,
+    layer_table,
+    save,
+    summarize,
+    update_table,
+)
+from gmrl_lite.config import add_arguments, from_arguments
 from gmrl_lite.envs.robot_cell import N_ACTIONS, N_OBS
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 from gmrl_lite.optim import METHODS, GMAdam
 
-ROBOTS = ("scara", "six_axis")
 PAPER_LR = {"wogm": 1e-3, "f-wgm": 2e-3, "u-wgm": 2e-3, "m-wgm": 2e-3, "am-wgm": 2e-3}
 PAPER_ETA_START = {"f-wgm": "first_success", "u-wgm": "first_success", "am-wgm": 1500}
 STREAMS = {"actions": 0, "starts": 1, "test": 2}  # a run's random streams: [seed, k]
@@ -311,32 +320,6 @@ def by_run(x: np.ndarray, S: int) -> torch.Tensor:
     return x.permute(1, 3, 0, 2).reshape(2 * S, T, cells // S)
 
 
-EPISODE_COLUMNS = (
-    "phase", "episode", "start_wp1", "start_wp2", "steps", "reward_scara",
-    "reward_six_axis", "wp1", "wp2", "wp_scara", "wp_six_axis", "locked",
-    "success", "lam_scara", "lam_six_axis",
-)  # fmt: skip
-
-
-@dataclass
-class RunResult:
-    """What a run recorded, as tidy tables, and its summary."""
-
-    config: A2CConfig
-    episodes: pd.DataFrame
-    """one row per episode: phase (train/test), pieces delivered at its start, reward per robot, steps, pieces delivered per type (at the end) and per robot (in it), locked, success, λ"""
-    updates: pd.DataFrame
-    """one row per update and robot: training episodes done, Σ|M∘u| of the applied update"""
-    layers: pd.DataFrame
-    """every layer_stats_every updates, per robot and layer: Σ|M∘u|, active weights, mean M_ζ, active neurons"""
-    summary: dict[str, Any]
-    """headline figures of training and testing"""
-    schedule: dict[str, Any]
-    """the SCARA optimizer's schedule at the end: λ, η, η_start, counts"""
-    networks: dict[str, dict[str, torch.Tensor]]
-    """the trained weights per robot (one run's slice of the batched network)"""
-
-
 def train(
     config: A2CConfig, progress: bool | Callable[[int], None] = True
 ) -> list[RunResult]:
@@ -525,181 +508,6 @@ def make_env(c: A2CConfig, cells: int, start: str) -> RobotCellVectorEnv:
     )
 
 
-class EpisodeLog:
-    """The episodes of S runs, gathered as arrays, one chunk per step, and
-    the progress bar that counts them."""
-
-    def __init__(
-        self, runs: int, target: int, opt: GMAdam, progress: Any, total: int
-    ) -> None:
-        from tqdm.auto import tqdm
-
-        self.runs, self.target, self.opt, self.chunks = runs, target, opt, []
-        self.report = progress if callable(progress) else None
-        quiet = not progress or self.report is not None
-        self.bar = tqdm(total=total, unit="ep", disable=quiet)
-        self.recent = np.zeros((runs, 100))  # the last 100 training successes per run
-
-    def add(self, phase: str, info: dict, js, runs, index, reward, start) -> np.ndarray:
-        """The episodes that ended in cells `js` (of `runs`, numbered `index`);
-        returns whether each succeeded."""
-        delivered = info["delivered"][js]
-        success = (delivered >= self.target).all(1)
-        if len(js):
-            lam = np.array([st["lam"] for st in self.opt.param_groups[0]["gm_state"]])
-            self.chunks.append(dict(
-                run=runs, phase=np.full(len(js), phase), episode=index, start=start,
-                steps=info["steps"][js], reward=reward, delivered=delivered,
-                by_robot=info["delivered_by_robot"][js], locked=info["locked"][js],
-                success=success, lam=lam.reshape(-1, 2)[runs],
-            ))  # fmt: skip
-            if self.report is not None:
-                self.report(len(js))
-            self.bar.update(len(js))
-            if phase == "train" and not self.bar.disable:
-                self.recent[runs, index % 100] = success
-                rates = self.recent.mean(1)
-                self.bar.set_postfix_str(
-                    f"success (100 ep) best {rates.max():.2f} worst {rates.min():.2f}",
-                    refresh=False,
-                )
-        return success
-
-    def close(self) -> None:
-        self.bar.close()
-
-    def tables(self) -> list[pd.DataFrame]:
-        """One episodes table per run (EPISODE_COLUMNS), in time order."""
-        cat = {k: np.concatenate([ch[k] for ch in self.chunks]) for k in self.chunks[0]}
-        pairs = {"start": ("start_wp1", "start_wp2"), "reward": ("reward_scara", "reward_six_axis"),
-                 "delivered": ("wp1", "wp2"), "by_robot": ("wp_scara", "wp_six_axis"),
-                 "lam": ("lam_scara", "lam_six_axis")}  # fmt: skip
-        columns = {}
-        for k, v in cat.items():
-            for i, name in enumerate(pairs.get(k, ())):
-                columns[name] = v[:, i]
-            if k not in pairs:
-                columns[k] = v
-        df = pd.DataFrame(columns).astype({"steps": "int64", "episode": "int64"})
-        by_run = df.pop("run")
-        return [
-            df[by_run == s].reset_index(drop=True)[list(EPISODE_COLUMNS)]
-            for s in range(self.runs)
-        ]
-
-
-def update_table(rows: list[tuple]) -> pd.DataFrame:
-    """One row per update and robot: episodes done, Σ|M∘u| of the step."""
-    a = np.array([(u, e, x, y) for u, e, _, x, y in rows]).reshape(-1, 4)
-    return pd.DataFrame({
-        "update": np.repeat(a[:, 0], 2).astype(np.int64),
-        "episode": np.repeat(a[:, 1], 2).astype(np.int64),
-        "robot": np.tile(np.array(ROBOTS), len(a)),
-        "update_abs_sum": a[:, 2:].reshape(-1),
-    })  # fmt: skip
-
-
-def layer_table(rows: list[tuple], names: list[str]) -> pd.DataFrame:
-    """Every layer_stats_every updates, per robot and layer: LAYER_STATS."""
-    out = []
-    for update, episode, _, stats in rows:
-        for i, robot in enumerate(ROBOTS):
-            for name, values in zip(names, stats[i].tolist(), strict=True):
-                out.append((update, episode, robot, name, *values))
-    return pd.DataFrame(
-        out, columns=["update", "episode", "robot", "layer", *LAYER_STATS]
-    )
-
-
-LAYER_STATS = (
-    "update_abs_sum",
-    "active_mask",
-    "mean_momentum",
-    "active_neurons",
-    "neurons",
-)
-
-
-def summarize(episodes: pd.DataFrame, optimum: int | None = None) -> dict[str, Any]:
-    """Headline figures: first success, convergence, and the test results."""
-    out: dict[str, Any] = {}
-    train_, test = (
-        episodes[episodes.phase == "train"],
-        episodes[episodes.phase == "test"],
-    )
-    if len(train_):
-        wins = train_.success.to_numpy()
-        rate = pd.Series(wins.astype(float)).rolling(100, min_periods=100).mean()
-        hit = np.flatnonzero(rate.to_numpy() >= 0.9)
-        ep = train_.episode.to_numpy()
-        out["train"] = {
-            "episodes": int(len(train_)),
-            "first_success_episode": int(ep[wins.argmax()]) if wins.any() else None,
-            "converged_episode": int(ep[hit[0]]) if len(hit) else None,
-            "success_rate_last_500": float(wins[-500:].mean()),
-            "reward_last_500": float(train_.reward_scara.to_numpy()[-500:].mean()),
-        }
-    if len(test):
-        ok = test[test.success]
-        out["test"] = {
-            "episodes": int(len(test)),
-            "success_rate": float(test.success.mean()),
-            "locked_rate": float(test.locked.mean()),
-            "reward_scara": float(test.reward_scara.mean()),
-            "reward_six_axis": float(test.reward_six_axis.mean()),
-            "task_time_mean": float(ok.steps.mean()) if len(ok) else None,
-            "task_time_median": float(ok.steps.median()) if len(ok) else None,
-            "wp_per_episode": float((test.wp1 + test.wp2).mean()),
-        }
-    if optimum is not None:
-        out["optimal_task_time"] = optimum
-    return out
-
-
-def compact(result: RunResult, bin_episodes: int = 50) -> dict[str, pd.DataFrame]:
-    """The tables a run folder stores (about 100 KB): every episode, in small
-    types; per training episode and robot the mean and max Σ|M∘u| of its
-    updates; per `bin_episodes` episodes, robot and layer the mean layer
-    measurements."""
-    ep = result.episodes.astype(
-        {c: "int16" for c in EPISODE_COLUMNS[2:5] + EPISODE_COLUMNS[7:11]}
-    )
-    ep = ep.astype({"episode": "int32", "reward_scara": "float32",
-                    "reward_six_axis": "float32", "lam_scara": "float32",
-                    "lam_six_axis": "float32"})  # fmt: skip
-    updates = (
-        result.updates.groupby(["episode", "robot"], sort=True)
-        .update_abs_sum.agg(update_abs_sum="mean", update_abs_max="max")
-        .reset_index()
-        .astype({"update_abs_sum": "float32", "update_abs_max": "float32"})
-    )
-    la = result.layers.assign(
-        episode_bin=result.layers.episode // bin_episodes * bin_episodes,
-        active_neuron_share=result.layers.active_neurons / result.layers.neurons,
-    )
-    cols = ["active_mask", "mean_momentum", "active_neuron_share", "update_abs_sum"]
-    layers = la.groupby(["episode_bin", "robot", "layer"], sort=True)[cols].mean()
-    return {"episodes": ep, "updates": updates, "layers": layers.reset_index().astype(
-        dict.fromkeys(cols, "float32"))}  # fmt: skip
-
-
-def save(
-    result: RunResult, out: Path, command: list[str] | None = None, seconds: float = 0.0
-) -> None:
-    """A run folder: config.json, the compact tables (Parquet), networks.pt
-    (the trained weights, `torch.load(..., weights_only=True)`) and, last,
-    summary.json: a folder without it is unfinished."""
-    from gmrl_lite.config import to_bytes, write_atomic, write_table
-
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "config.json", dataclasses.asdict(result.config))
-    for name, table in compact(result).items():
-        write_table(out / f"{name}.parquet", table)
-    write_atomic(out / "networks.pt", to_bytes(result.networks))
-    write_json(out / "summary.json",
-               {**result.summary, "seconds": seconds, "provenance": provenance(command)})  # fmt: skip
-
-
 def parse_seeds(text: str) -> tuple[int, ...]:
     """ "0-9", "3" or "0,2,5-7" → the seeds, in order; ValueError if empty or repeated."""
     seeds: list[int] = []
@@ -764,10 +572,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 __all__ = [
+    "EPISODE_COLUMNS",
     "A2CConfig",
     "ActorCritic",
     "RunResult",
-    "compact",
     "main",
     "save",
     "summarize",

@@ -129,8 +129,21 @@ def write_table(path: Path, df: Any) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
-        if path.suffix == ".parquet":
-            df.to_parquet(tmp, index=False)
+        if path.suffix == ".parquet":  # zstd; integers delta-, floats byte-split
+            kinds = {c: df[c].dtype.kind for c in df.columns}
+            encoding = {c: "DELTA_BINARY_PACKED" for c, k in kinds.items() if k in "iu"}
+            wide = [
+                c for c, k in kinds.items() if k == "f" and df[c].dtype.itemsize > 2
+            ]
+            encoding.update(dict.fromkeys(wide, "BYTE_STREAM_SPLIT"))
+            df.to_parquet(
+                tmp,
+                index=False,
+                compression="zstd",
+                compression_level=9,
+                use_dictionary=[c for c in df.columns if c not in encoding],
+                column_encoding=encoding,
+            )
         else:
             df.to_csv(tmp, index=False)
         os.replace(tmp, path)

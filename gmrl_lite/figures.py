@@ -59,6 +59,8 @@ class Study:
             path = self.root / "runs" / key / f"{name}.parquet"
             parts.append(pd.read_parquet(path).assign(key=key))
         table = pd.concat(parts, ignore_index=True)
+        half = [c for c in table.columns if table[c].dtype == np.float16]
+        table = table.astype(dict.fromkeys(half, "float64"))  # stored in 16 bits
         return table.merge(self.summary[TAGS], on="key", how="left")
 
     @cached_property

@@ -503,7 +503,8 @@ def robot_cell_curve(result: Any, bin_episodes: int = 50) -> list[dict[str, Any]
 def _run_a2c(
     runs: list[tuple[str, dict[str, Any]]], tables: str | None
 ) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
-    from gmrl_lite.a2c import A2CConfig, compact, train
+    from gmrl_lite.a2c import A2CConfig, train
+    from gmrl_lite.cell_records import compact
 
     first = runs[0][1]
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in first.items()}

@@ -22,7 +22,7 @@ from gmrl_lite.figures import (
     load_study,
     plot_band,
 )
-from gmrl_lite.studies.robot_cell import DEFAULT_OUT, METHODS
+from gmrl_lite.cell_study import DEFAULT_OUT, METHODS
 
 EXPECTED = {
     "gradients": METHODS,
