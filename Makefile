@@ -8,7 +8,7 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 export MPLBACKEND ?= agg
 export MUJOCO_GL ?= egl
 
-.PHONY: setup lab test browser course lint format bench study sweep clean mujoco-gl
+.PHONY: setup lab test browser course lint format bench study sweep clean mujoco-gl mathjax
 
 setup: $(STAMP)
 
@@ -30,7 +30,7 @@ browser:
 	   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null) || \
 	  echo "chromium could not be installed: the browser test will skip"
 
-test: setup browser mujoco-gl
+test: setup browser mujoco-gl mathjax
 	$(PY) -m ruff check .
 	$(PY) -m ruff format --check .
 	$(PY) -m pytest -n 2 --dist loadgroup
@@ -38,8 +38,16 @@ test: setup browser mujoco-gl
 # The executed course as static HTML in build/course/ (index.html first).
 # BUDGET=default: the notebooks' own parameters; BUDGET=ci: the tests' tiny ones.
 BUDGET ?= default
-course: setup
+course: setup mathjax
 	$(PY) -m gmrl_lite.course --budget $(BUDGET)
+
+# Debian's MathJax 2.7 (libjs-mathjax), copied into build/course/mathjax/ so the
+# site renders formulas offline (installed when missing and we are root;
+# otherwise the pages load MathJax from a CDN).
+mathjax:
+	@test -f /usr/share/javascript/mathjax/MathJax.js || \
+	  { [ "$$(id -u)" = 0 ] && apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libjs-mathjax >/dev/null; } || \
+	  echo "mathjax: could not install libjs-mathjax (needs root): the course site's formulas need network access (a CDN)"
 
 # MuJoCo renders headless through EGL (Mesa: libegl1, libgl1); MUJOCO_GL=osmesa
 # is the software fallback (libosmesa6).  Installed once, as root, if missing.

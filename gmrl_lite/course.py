@@ -25,6 +25,7 @@ import importlib.util
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -35,6 +36,13 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 BUDGETS = ("default", "ci")
+MATHJAX = Path("/usr/share/javascript/mathjax")
+"""Debian's MathJax 2.7 (`apt-get install libjs-mathjax`; `make course` does it)."""
+_MATHJAX_PARTS = (
+    "MathJax.js", "config/TeX-AMS_CHTML-full.js", "config/Safe.js", "config/local",
+    "extensions", "jax/element", "jax/input/TeX", "jax/output/CommonHTML",
+    "jax/output/PreviewHTML", "fonts/HTML-CSS/TeX/woff", "localization/en",
+)  # fmt: skip
 
 
 class CourseBuildError(RuntimeError):
@@ -184,14 +192,42 @@ def execute(
     return json.loads(out.read_text())
 
 
-def export_html(executed: Path, out: Path) -> None:
-    """Export an executed notebook to a standalone HTML page (JupyterLab's look)."""
+def bundle_mathjax(out_dir: Path, source: Path = MATHJAX, log=print) -> str | None:
+    """Copy MathJax into `out_dir/mathjax/`; return the pages' relative `mathjax_url`.
+
+    nbconvert's pages load MathJax from a CDN, so offline every formula stays
+    raw LaTeX; JupyterLab renders from its own copy, and so does the site.
+    Only what TeX with CommonHTML output needs is copied (about 1.5 MB of
+    Debian's 54 MB tree).  Without `source`: None (the CDN), saying so once.
+    """
+    if not (source / "MathJax.js").exists():
+        log(
+            f"[course] no MathJax at {source}: formulas need network access (a CDN); "
+            "for offline pages: apt-get install libjs-mathjax (or make course as root)"
+        )
+        return None
+    for part in _MATHJAX_PARTS:
+        src, dst = source / part, out_dir / "mathjax" / part
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if src.is_dir():
+            shutil.copytree(src, dst, dirs_exist_ok=True)
+        else:
+            shutil.copy2(src, dst)
+    return "mathjax/MathJax.js?config=TeX-AMS_CHTML-full,Safe"
+
+
+def export_html(executed: Path, out: Path, *, mathjax_url: str | None = None) -> None:
+    """Export an executed notebook to a standalone HTML page (JupyterLab's look).
+
+    `mathjax_url`: where the page loads MathJax from (default: nbconvert's CDN).
+    """
     import nbformat
     from nbconvert import HTMLExporter
 
     from gmrl_lite.notebook import without_records
 
-    body, _ = HTMLExporter(template_name="lab").from_notebook_node(
+    local = {"mathjax_url": mathjax_url} if mathjax_url else {}
+    body, _ = HTMLExporter(template_name="lab", **local).from_notebook_node(
         without_records(nbformat.read(str(executed), as_version=4))
     )
     out.write_text(body, encoding="utf-8")
@@ -310,7 +346,8 @@ def build(
 
     `notebooks` defaults to every `NN_*.ipynb` under `notebooks/`.  A notebook
     that fails stops the build with papermill's error (the half-executed
-    copy is kept under `out_dir/executed/` for inspection).
+    copy is kept under `out_dir/executed/` for inspection).  The pages render
+    formulas from a local copy of MathJax (`bundle_mathjax`) when installed.
     """
     if budget not in BUDGETS:
         raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}")
@@ -322,6 +359,7 @@ def build(
     )
     if not notebooks:
         raise FileNotFoundError("no course notebooks (NN_name.ipynb) to build")
+    mathjax_url = bundle_mathjax(out_dir, log=log)
     built = []
     for nb in notebooks:
         parameters = ci_parameters(nb) if budget == "ci" else {}
@@ -338,7 +376,7 @@ def build(
             log(f"[course] {nb.name}: FAILED: {err}")
         page = f"{nb.stem}.html"
         if executed.exists():
-            export_html(executed, out_dir / page)
+            export_html(executed, out_dir / page, mathjax_url=mathjax_url)
         seconds = time.perf_counter() - start
         log(f"[course] {nb.name}: {seconds:.1f} s -> {out_dir / page}")
         built.append(

@@ -10,7 +10,9 @@ import pytest
 
 from gmrl_lite.course import (
     COURSE_MAP,
+    MATHJAX,
     build,
+    bundle_mathjax,
     course_notebooks,
     notebook_number,
     notebook_title,
@@ -77,16 +79,42 @@ def test_index_links_built_notebooks_in_teaching_order(tmp_path: Path):
     assert "failed: Boom" in page and "tiny CI budgets" in page
 
 
-def test_build_executes_and_exports_start_here(tmp_path: Path):
-    index = build(
-        tmp_path,
+@pytest.fixture(scope="module")
+def start_here_site(tmp_path_factory) -> Path:
+    """The site built from notebook 00 alone at the CI budget (the one real build)."""
+    out = tmp_path_factory.mktemp("course")
+    build(
+        out,
         budget="ci",
         notebooks=[ROOT / "notebooks" / "00_start_here.ipynb"],
         log=lambda _: None,
     )
-    page = (tmp_path / "00_start_here.html").read_text()
+    return out
+
+
+def test_build_executes_and_exports_start_here(start_here_site: Path):
+    page = (start_here_site / "00_start_here.html").read_text()
     assert "Start here" in page
     assert "recorded" not in page and "x-gmrl-record" not in page  # records: invisible
-    assert 'href="00_start_here.html"' in index.read_text()
+    assert 'href="00_start_here.html"' in (start_here_site / "index.html").read_text()
     with pytest.raises(ValueError, match="budget must be one of"):
-        build(tmp_path, budget="huge")
+        build(start_here_site, budget="huge")
+
+
+@pytest.mark.skipif(
+    not (MATHJAX / "MathJax.js").exists(),
+    reason=f"no MathJax at {MATHJAX}: apt-get install libjs-mathjax (make test does, as root)",
+)
+def test_pages_render_formulas_from_the_bundled_mathjax(start_here_site: Path):
+    page = (start_here_site / "00_start_here.html").read_text()
+    assert '<script src="mathjax/MathJax.js?config=TeX-AMS_CHTML-full,Safe">' in page
+    assert not re.search(r"https://[^\"']*mathjax", page, re.IGNORECASE)
+    assert (start_here_site / "mathjax" / "MathJax.js").is_file()
+    assert (start_here_site / "mathjax" / "jax" / "output" / "CommonHTML").is_dir()
+
+
+def test_without_mathjax_the_pages_use_the_cdn_and_say_so(tmp_path: Path):
+    said = []
+    assert bundle_mathjax(tmp_path, source=tmp_path / "none", log=said.append) is None
+    assert len(said) == 1 and "network access" in said[0] and "libjs-mathjax" in said[0]
+    assert not (tmp_path / "mathjax").exists()
