@@ -36,11 +36,14 @@ ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "sweeps" / "robot_cell_study.toml"
 DEFAULT_OUT = ROOT / "data" / "robot_cell"
 METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
+EMPTY_START = ["phase", "episode", "success", "start_wp1", "start_wp2"]
 
 
 def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
     """One row per finished run of the study in `root`: key, group, method,
-    λ, network, seed, seconds, the train_* and test_* figures, spike ratio."""
+    λ, network, seed, seconds, the train_* and test_* figures, the first
+    successful episode that started empty (where F-/U-WGM's schedule starts)
+    and the spike ratio at the schedule points from it."""
     from gmrl_lite.sweep import load
 
     results, _ = load(root)
@@ -48,8 +51,12 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
     for _, r in results.iterrows():
         config = json.loads((root / "runs" / f"{r.key}.json").read_text())["config"]
         network = "x".join(map(str, config["body"]))
-        updates = pd.read_parquet(root / "runs" / r.key / "updates.parquet")
-        first = r.get("train_first_success_episode")
+        tables = root / "runs" / r.key
+        ep = pd.read_parquet(tables / "episodes.parquet", columns=EMPTY_START)
+        ep = ep[ep.phase == "train"]
+        empty = ep.success & (ep.start_wp1 == 0) & (ep.start_wp2 == 0)
+        # eta_start="first_success": the first success from an empty start
+        start = int(ep.episode[empty].min()) if empty.any() else None
         rows.append(
             {
                 "key": r.key,
@@ -64,9 +71,10 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
                     for k in results.columns
                     if k.startswith(("train_", "test_"))
                 },
+                "first_empty_start_success": start,
                 "spike_ratio": spike_ratio(
-                    updates,
-                    None if pd.isna(first) else int(first),
+                    pd.read_parquet(tables / "updates.parquet"),
+                    start,
                     config["eta_repeat"],
                     config["episodes"],
                 ),

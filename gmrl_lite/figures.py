@@ -335,7 +335,8 @@ def fig_spikes(
     eta_repeat: int = 1000,
 ) -> Figure:
     """The spikes, aligned: Σ|M∘u| (max per episode) around each mask
-    recomputation after the first (first success + k·η_repeat, k ≥ 1),
+    recomputation after the first (the first success from an empty start
+    + k·η_repeat, k ≥ 1: where the schedule of F-/U-WGM puts them),
     relative to the median of the `before` episodes up to it.  Each seed's
     points fall at other episodes, so only aligning them shows the spikes;
     WOGM at the same points is the control."""
@@ -344,10 +345,10 @@ def fig_spikes(
     up = study.updates.groupby(["key", "episode"]).update_abs_max.max()
     typical = study.updates.groupby(["key", "episode"]).update_abs_sum.mean()
     for run in summary.itertuples():
-        if pd.isna(run.train_first_success_episode):
+        if pd.isna(run.first_empty_start_success):
             continue
         peak, base = up.loc[run.key], typical.loc[run.key]
-        point = int(run.train_first_success_episode) + eta_repeat
+        point = int(run.first_empty_start_success) + eta_repeat
         while point + after <= run.train_episodes:
             ref = base.loc[point - before : point - 1].median()
             window = peak.loc[point - before : point + after]

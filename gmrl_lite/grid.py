@@ -7,8 +7,8 @@ sweeps/robot_cell_grid.toml` made.  A point is chosen by field values
 (`method="m-wgm", lam=0.5, zeta=0.99`); a field not given takes the value
 the runs of that method share (the config default), so the WOGM baseline is
 simply `method="wogm"`.  Curves are the IQM over seeds with a 95 % bootstrap
-band (`gmrl_lite.stats`); with the grid's 3 seeds a band is a rough guide,
-the 10-seed study in `data/robot_cell/` is the evidence.
+band (`gmrl_lite.stats`); with the grid's 5 seeds a band is a rough guide,
+the 30-seed study in `data/robot_cell/` is the evidence.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from gmrl_lite import figures
+from gmrl_lite.cell_study import DEFAULT_OUT, METHODS
 from gmrl_lite.figures import (
     NETWORK_SETTINGS,
     PAPER_FIGURES,
@@ -22,7 +23,6 @@ from gmrl_lite.figures import (
     load_study,
     plot_band,
 )
-from gmrl_lite.cell_study import DEFAULT_OUT, METHODS
 
 EXPECTED = {
     "gradients": METHODS,

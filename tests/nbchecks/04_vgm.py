@@ -25,7 +25,7 @@ def check(records: dict) -> None:
     # the committed grid and study
     assert records["grid_lams"] == [0.1, 0.25, 0.5, 0.75, 1.0]
     assert records["grid_etas"] == [250, 1000]
-    assert records["grid_seeds"] == 3
+    assert records["grid_seeds"] == 5  # the spec's seeds
     assert records["heat_shape"] == [2, 5]
     assert set(records["spike_verdicts"]) <= {
         "reproduced",
