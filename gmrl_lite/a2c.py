@@ -345,10 +345,8 @@ def train(
     obs, _ = env.reset(seed=[int(g.integers(2**63)) for g in rngs["starts"]])
     run_of = np.arange(S * n) // n  # the run of each cell
     log = EpisodeLog(S, target, opt, progress, S * (c.episodes + c.test_episodes))
-    updates, layer_rows = (
-        [],
-        [],
-    )  # per update: (update, episodes done, run, Σ|M∘u| per robot)
+    updates: list[tuple] = []  # (update, episodes done, run, Σ|M∘u| per robot)
+    layer_rows: list[tuple] = []  # (update, episodes done, run, stats per layer)
     done_eps, final = np.zeros(S, np.int64), [None] * S  # final: the frozen weights
     live = np.ones(S * n, bool)  # the cells of runs still training
     prev_done = np.zeros(S * n, bool)
@@ -373,9 +371,8 @@ def train(
             js = np.flatnonzero(done & live)
             if len(js):  # episodes ended: record them, tell the optimizer
                 runs = run_of[js]
-                rank = np.arange(len(js)) - np.searchsorted(
-                    runs, runs
-                )  # k-th of its run
+                # the k-th episode of its run that ended at this step
+                rank = np.arange(len(js)) - np.searchsorted(runs, runs)
                 index = done_eps[runs] + rank + 1
                 keep = index <= c.episodes
                 js, runs, rank, index = js[keep], runs[keep], rank[keep], index[keep]
