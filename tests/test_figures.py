@@ -23,6 +23,7 @@ from gmrl_lite.figures import (
     load_study,
     plot_band,
 )
+from gmrl_lite.stats import iqm
 
 EXPECTED = {
     "gradients": METHODS,
@@ -77,7 +78,7 @@ def test_each_seed_is_averaged_before_the_iqm():
     data = frame({0: [0.0] * 1000, 1: [10.0], 2: [20.0], 3: [30.0], 4: [40.0]})
     (row,) = iqm_band(data, "x", "y").itertuples()
     assert row.n == 5
-    assert row.iqm == pytest.approx(figures.iqm([0, 10, 20, 30, 40]))  # 20, not ~0
+    assert row.iqm == pytest.approx(iqm([0, 10, 20, 30, 40]))  # 20, not ~0
 
 
 def test_binning_groups_x_into_right_edged_bins():
@@ -122,11 +123,12 @@ def test_load_study_names_a_missing_folder(tmp_path):
 
 
 def test_the_study_tables_carry_the_run_tags_and_are_cached(study):
-    assert len(study.summary) == 80 and "setting" in study.summary
+    runs = len(pd.read_csv(DEFAULT_OUT / "results.csv"))  # the finished runs
+    assert len(study.summary) == runs >= 80 and "setting" in study.summary
     for name in ("episodes", "updates", "layers"):
         table = getattr(study, name)
         assert set(TAGS) <= set(table.columns)
-        assert table.setting.notna().all() and table.key.nunique() == 80
+        assert table.setting.notna().all() and table.key.nunique() == runs
         assert getattr(study, name) is table  # read once
     assert set(study.episodes.phase) == {"train", "test"}
     assert (study.episodes.work_pieces == study.episodes.wp1 + study.episodes.wp2).all()
