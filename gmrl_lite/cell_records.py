@@ -200,16 +200,21 @@ def compact(result: RunResult, bin_episodes: int = 50) -> dict[str, pd.DataFrame
         dict.fromkeys(cols, "float32"))}  # fmt: skip
 
 
+def write_tables(result: RunResult, out: Path) -> None:
+    """The compact tables of a run into the folder `out` (Parquet)."""
+    out.mkdir(parents=True, exist_ok=True)
+    for name, table in compact(result).items():
+        write_table(out / f"{name}.parquet", table)
+
+
 def save(
     result: RunResult, out: Path, command: list[str] | None = None, seconds: float = 0.0
 ) -> None:
     """A run folder: config.json, the compact tables (Parquet), networks.pt
     (the trained weights, `torch.load(..., weights_only=True)`) and, last,
     summary.json: a folder without it is unfinished."""
-    out.mkdir(parents=True, exist_ok=True)
+    write_tables(result, out)
     write_json(out / "config.json", dataclasses.asdict(result.config))
-    for name, table in compact(result).items():
-        write_table(out / f"{name}.parquet", table)
     write_atomic(out / "networks.pt", to_bytes(result.networks))
     write_json(out / "summary.json",
                {**result.summary, "seconds": seconds, "provenance": provenance(command)})  # fmt: skip

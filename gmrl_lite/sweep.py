@@ -504,7 +504,7 @@ def _run_a2c(
     runs: list[tuple[str, dict[str, Any]]], tables: str | None
 ) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
     from gmrl_lite.a2c import A2CConfig, train
-    from gmrl_lite.cell_records import compact
+    from gmrl_lite.cell_records import write_tables as write_run_tables
 
     first = runs[0][1]
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in first.items()}
@@ -513,9 +513,7 @@ def _run_a2c(
     for key, config in runs:
         result = results[config["seed"]]
         if tables is not None:
-            (Path(tables) / key).mkdir(parents=True, exist_ok=True)
-            for name, table in compact(result).items():
-                write_table(Path(tables) / key / f"{name}.parquet", table)
+            write_run_tables(result, Path(tables) / key)
         outs.append((_flat(result.summary), robot_cell_curve(result)))
     return outs
 

@@ -11,6 +11,7 @@ rounds.  The last line is `a2c_batch_speedup=<ratio at the first size>`.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 
@@ -23,7 +24,7 @@ def cell_steps_per_second(config: A2CConfig, blocks: list[tuple[int, ...]]) -> f
     started, steps = time.perf_counter(), 0
     for block in blocks:
         results = train(
-            config.__class__(**{**vars(config), "seed": block[0], "block": block}),
+            dataclasses.replace(config, seed=block[0], block=block),
             progress=False,
         )
         steps += sum(int(r.episodes.steps.sum()) for r in results)
