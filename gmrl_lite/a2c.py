@@ -1,48 +1,31 @@
 """Two-robot A2C with gradient monitoring on the robot cell (SPEC §2, §3),
 many seeds at once.
 
-Two independent learners that communicate through the shared state, as in
-the paper: each robot has its own actor-critic network (a shared body, 2×10
-Sigmoid, with an actor head and a critic head, 2×10 ReLU each) and its own
-GM optimizer state; both see the same 29-number observation and act at once.
-n-step (10) advantage actor-critic, γ = 0.99.
+As in the paper, each robot has its own actor-critic network (a 2×10 Sigmoid
+body, 2×10 ReLU actor and critic heads) and GM optimizer state; both see the
+cell's 29 numbers and act at once.  n-step (10) advantage actor-critic, γ 0.99.
 
-Many runs at once: `train` steps every seed of `config.block` together.  S
-seeds × 2 robots are one batched network (every weight has a leading run
-dimension of 2S, a layer is one `torch.baddbmm`), stepped by one `GMAdam`
-with `runs=2S`, over one vector env of S × `num_envs` cells.  Each run has
-its own random streams (initialisation, actions, exploring starts, test
-actions), so a run's numbers do not depend on the other seeds of its block
-except through rounding: BLAS's batched backward pass rounds differently
-with the batch size, so seed 3 alone (`--seed 3`, a block of one) may differ
-in the last bits from seed 3 in the block 0–9, and a chaotic run can then
-take another path.  The block is therefore part of a run's identity (its
-config's `block`).
+`train` steps the S seeds of `config.block` as one batched network (weights
+(2S, out, in), one `GMAdam(runs=2S)`, one vector env of S × `num_envs`
+cells), each run with its own random streams.  BLAS's batched backward
+rounds differently with the batch size, so `--seed 3` alone may differ in
+the last bits from seed 3 in block 0–9, and a chaotic run can then take
+another path: the block is part of a run's identity (`config.block`).
 
-Decisions the paper leaves open, made here:
-- Gymnasium 1.x next-step autoreset: the step after an episode ends only
-  resets that cell; it is masked out of the loss, and returns never cross it.
-  The 1000-step cut is a truncation: its return bootstraps from V(final state).
-- η counts training episodes; each robot's optimizer state hears of every
-  episode with that robot's mean reward per step and the episode length (its
-  AM-WGM window is a mean per step).  `eta_start="first_success"` fires at
-  the first successful episode *that started empty* (SPEC's audit note: a
-  success from a nearly finished exploring start does not count).
-- F-WGM and U-WGM start at that first success (`eta_start=None`), AM-WGM at
-  episode 1500, all repeating every 1000 episodes (the paper's AM-WGM table).
-- An entropy bonus of 0.01 and a critic weight of 0.5 on 0.5·MSE (0.25 in
-  effect; A2C's usual values, the paper gives none); no gradient clipping.
-- A run stops learning at its last training episode: the rollout is cut
-  there (bootstrapped from V of the next state) and its weights are frozen
-  while the other runs of the block go on.
-
-Three defaults were chosen from evidence, because with the obvious ones the
-learners never finished the order (they delivered one work piece type, 20
-pieces, in every configuration tried): rewards × 0.01 for learning (returns
-of thousands swamped the shared body with the critic's loss); training
-episodes start at random progress of the order (`train_start="random"`,
-exploring starts; testing always starts empty, as in the paper); and 16
-cells per update (`num_envs=16`; `num_envs=1` is the paper's single cell).
+Decisions the paper leaves open:
+- Gymnasium's next-step autoreset: the reset step is masked out of the loss
+  and returns never cross it; the 1000-step cut bootstraps from V.
+- η counts training episodes; each robot's optimizer hears of every episode
+  (its mean reward per step, its length).  `eta_start="first_success"` is the
+  first success of an episode that *started empty* (SPEC's audit note): F-
+  and U-WGM start there, AM-WGM at episode 1500, repeating every 1000.
+- Entropy bonus 0.01, critic weight 0.5 on 0.5·MSE, no gradient clipping.
+- A run stops learning at its last training episode: its rollout is cut
+  (bootstrapped) and its weights frozen while the block goes on.
+- Chosen from evidence, because with the obvious choices the learners never
+  finished the order: rewards × 0.01 for learning, exploring starts
+  (`train_start="random"`; tests start empty) and 16 cells per update
+  (`num_envs=1` is the paper's single cell).
 """
 
 from __future__ import annotations
@@ -60,17 +43,19 @@ import torch
 from torch import nn
 
 from gmrl_lite.cell_records import (
-    EPISODE_COLUMNS,
-    LAYER_STATS,
-    ROBOTS,
     EpisodeLog,
     RunResult,
-    layer_table,
+    number_episodes,
     save,
-    summarize,
-    update_table,
 )
-from gmrl_lite.config import add_arguments, from_arguments
+from gmrl_lite.config import (
+    add_arguments,
+    check_writable,
+    from_arguments,
+    is_count,
+    parse_seeds,
+    require,
+)
 from gmrl_lite.envs.robot_cell import N_ACTIONS, N_OBS
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 from gmrl_lite.optim import METHODS, GMAdam
@@ -148,69 +133,50 @@ class A2CConfig:
     """record the per-layer GM measurements every this many updates"""
 
     def __post_init__(self) -> None:
-        def check(ok: bool, name: str, allowed: str) -> None:
-            if not ok:
-                raise ValueError(
-                    f"{name} must be {allowed}, got {getattr(self, name)!r}"
-                )
-
-        def count(v: Any, low: int) -> bool:
-            return isinstance(v, int) and not isinstance(v, bool) and v >= low
-
-        check(self.method in METHODS, "method", f"one of {METHODS}")
-        for name in ("episodes", "num_envs", "test_num_envs", "n_steps", "eta_repeat"):
-            check(count(getattr(self, name), 1), name, "an integer >= 1")
-        check(count(self.layer_stats_every, 1), "layer_stats_every", "an integer >= 1")
-        for name in ("test_episodes", "seed"):
-            check(count(getattr(self, name), 0), name, "an integer >= 0")
         self.block = (self.seed,) if self.block is None else tuple(self.block)
-        ok = all(count(s, 0) for s in self.block) and self.seed in self.block
-        check(ok and len(set(self.block)) == len(self.block), "block",
-              "distinct seeds >= 0 that include seed")  # fmt: skip
-        check(0 <= self.gamma <= 1, "gamma", "in [0, 1]")
-        check(self.lr is None or self.lr > 0, "lr", "a number > 0 or None")
         self.body, self.head = tuple(self.body), tuple(self.head)
-        for name in ("body", "head"):
-            sizes = getattr(self, name)
-            check(bool(sizes) and all(count(n, 1) for n in sizes), name,
-                  "a non-empty tuple of layer sizes >= 1")  # fmt: skip
-        check(self.train_start in ("empty", "random"), "train_start", "empty or random")
-        check(0 <= self.explore < 1, "explore", "in [0, 1)")
-        check(self.reward_scale > 0, "reward_scale", "a number > 0")
-        check(self.value_coef >= 0, "value_coef", "a number >= 0")
-        check(self.entropy_coef >= 0, "entropy_coef", "a number >= 0")
+        counts = ("episodes", "num_envs", "test_num_envs", "n_steps", "eta_repeat",
+                  "layer_stats_every")  # fmt: skip
+        block = all(is_count(s) for s in self.block) and self.seed in self.block
+        require(self, {
+            "method": (self.method in METHODS, f"one of {METHODS}"),
+            **{k: (is_count(getattr(self, k), 1), "an integer >= 1") for k in counts},
+            **{k: (is_count(getattr(self, k)), "an integer >= 0")
+               for k in ("test_episodes", "seed")},
+            "block": (block and len(set(self.block)) == len(self.block),
+                      "distinct seeds >= 0 that include seed"),
+            **{k: (bool(getattr(self, k)) and all(is_count(n, 1) for n in getattr(self, k)),
+                   "a non-empty tuple of layer sizes >= 1") for k in ("body", "head")},
+            "gamma": (0 <= self.gamma <= 1, "in [0, 1]"),
+            "lr": (self.lr is None or self.lr > 0, "a number > 0 or None"),
+            "train_start": (self.train_start in ("empty", "random"), "empty or random"),
+            "explore": (0 <= self.explore < 1, "in [0, 1)"),
+            "reward_scale": (self.reward_scale > 0, "a number > 0"),
+            "value_coef": (self.value_coef >= 0, "a number >= 0"),
+            "entropy_coef": (self.entropy_coef >= 0, "a number >= 0"),
+        })  # fmt: skip
 
     def optimizer_kwargs(self) -> dict[str, Any]:
         """GMAdam's arguments, with the paper's per-method defaults filled in."""
-        eta_start = self.eta_start
-        if eta_start is None:
-            eta_start = PAPER_ETA_START.get(self.method, 0)
-        return dict(
-            lr=self.lr if self.lr is not None else PAPER_LR[self.method],
-            method=self.method,
-            lam=self.lam,
-            zeta=self.zeta,
-            alpha=self.alpha,
-            eta_start=eta_start,
-            eta_repeat=self.eta_repeat,
-            mask_init=self.mask_init,
-            rule=self.rule,
-            placement=self.placement,
-        )
+        names = ("method", "lam", "zeta", "alpha", "eta_repeat", "mask_init", "rule",
+                 "placement")  # fmt: skip
+        return {
+            **{k: getattr(self, k) for k in names},
+            "lr": self.lr if self.lr is not None else PAPER_LR[self.method],
+            "eta_start": self.eta_start
+            if self.eta_start is not None
+            else PAPER_ETA_START.get(self.method, 0),
+        }
 
 
 class BatchedLinear(nn.Module):
-    """R independent linear layers, features first: weight (R, out, in),
-    bias (R, out, 1); (R, in, B) → (R, out, B) in one `torch.baddbmm` (this
-    layout is about twice as fast as (R, B, in) for small layers)."""
+    """R linear layers' parameters, features first (weight (R, out, in), bias
+    (R, out, 1)): one `baddbmm`, twice as fast as (R, B, in) when small."""
 
     def __init__(self, runs: int, n_in: int, n_out: int) -> None:
         super().__init__()
         self.weight = nn.Parameter(torch.empty(runs, n_out, n_in))
         self.bias = nn.Parameter(torch.empty(runs, n_out, 1))
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.baddbmm(self.bias, self.weight, x)
 
 
 class ActorCritic(nn.Module):
@@ -218,12 +184,7 @@ class ActorCritic(nn.Module):
     actor head (10 logits) and a ReLU critic head (one value).  Input
     (R, 29, B), output logits (R, 10, B) and values (R, B)."""
 
-    def __init__(
-        self,
-        runs: int = 1,
-        body: tuple[int, ...] = (10, 10),
-        head: tuple[int, ...] = (10, 10),
-    ) -> None:
+    def __init__(self, runs: int, body: tuple[int, ...], head: tuple[int, ...]) -> None:
         super().__init__()
 
         def layers(sizes: tuple[int, ...]) -> nn.ModuleList:
@@ -251,15 +212,12 @@ class ActorCritic(nn.Module):
             h = act(h) if act is torch.sigmoid or i < len(layers) - 1 else h
         return h
 
-    def features(self, obs: torch.Tensor) -> torch.Tensor:
-        return self._stack(self.body, obs, torch.sigmoid)
-
-    def logits(self, obs: torch.Tensor) -> torch.Tensor:
-        return self._stack(self.actor, self.features(obs), torch.relu)
-
-    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        h = self.features(obs)
+    def forward(self, obs: torch.Tensor, critic: bool = True) -> Any:
+        """Logits (R, 10, B) and, if `critic`, values (R, B)."""
+        h = self._stack(self.body, obs, torch.sigmoid)
         logits = self._stack(self.actor, h, torch.relu)
+        if not critic:
+            return logits
         return logits, self._stack(self.critic, h, torch.relu).squeeze(1)
 
 
@@ -276,8 +234,7 @@ def nstep_returns(
     truncated step bootstraps from V(its final state) and a terminated one
     from nothing; neither reaches past the end of its episode.
     """
-    returns = np.empty(rewards.shape, np.float32)
-    following = values[-1]
+    returns, following = np.empty(rewards.shape, np.float32), values[-1]
     for t in range(rewards.shape[0] - 1, -1, -1):
         boot = np.where(truncated[t], values[t + 1], following)
         returns[t] = rewards[t] + gamma * np.where(terminated[t], 0.0, boot)
@@ -294,12 +251,11 @@ def act(
 ) -> np.ndarray:
     """Joint actions (S·n, 2) of S runs' n cells each: each robot samples
     from its softmax policy (Gumbel-max), mixed with `explore` of uniform."""
-    S = len(rngs)
-    n = obs.shape[0] // S
+    S, n = len(rngs), obs.shape[0] // len(rngs)
     with torch.no_grad():
         x = torch.from_numpy(obs).view(S, 1, n, N_OBS).transpose(2, 3)
         x = x.expand(S, 2, N_OBS, n).reshape(2 * S, N_OBS, n)
-        logits = net.logits(x).view(S, 2, N_ACTIONS, n).numpy()
+        logits = net(x, critic=False).view(S, 2, N_ACTIONS, n).numpy()
     if not greedy:  # Gumbel-max: argmax(logits − log E), E ~ Exp(1), ~ softmax
         noise = np.empty((S, 2, N_ACTIONS, n))
         for g, out in zip(rngs, noise, strict=True):
@@ -332,27 +288,21 @@ def train(
     c, seeds = config, list(config.block)
     S, n, T, R = len(seeds), c.num_envs, c.n_steps, 2 * len(seeds)
     torch.set_num_threads(1)
-    rngs = {
-        k: [np.random.default_rng([s, i]) for s in seeds] for k, i in STREAMS.items()
-    }
-    net = ActorCritic(R, c.body, c.head)
-    net.reset_parameters(
-        [g for s in seeds for g in [torch.Generator().manual_seed(s)] * 2]
-    )
+    streams = STREAMS.items()
+    rngs = {k: [np.random.default_rng([s, i]) for s in seeds] for k, i in streams}
+    net = ActorCritic(R, c.body, c.head)  # both robots of seed s from one generator
+    generators = [torch.Generator().manual_seed(s) for s in seeds]
+    net.reset_parameters([g for g in generators for _ in range(2)])
     opt = GMAdam(net.named_parameters(), runs=R, **c.optimizer_kwargs())
     env = make_env(c, S * n, c.train_start)
     target = env.tables.target
     obs, _ = env.reset(seed=[int(g.integers(2**63)) for g in rngs["starts"]])
     run_of = np.arange(S * n) // n  # the run of each cell
     log = EpisodeLog(S, target, opt, progress, S * (c.episodes + c.test_episodes))
-    updates: list[tuple] = []  # (update, episodes done, run, Σ|M∘u| per robot)
-    layer_rows: list[tuple] = []  # (update, episodes done, run, stats per layer)
-    done_eps, final = np.zeros(S, np.int64), [None] * S  # final: the frozen weights
-    live = np.ones(S * n, bool)  # the cells of runs still training
-    prev_done = np.zeros(S * n, bool)
+    done_eps, final, count = np.zeros(S, np.int64), [None] * S, 0  # final: weights
+    live, prev_done = np.ones(S * n, bool), np.zeros(S * n, bool)  # live: training
     ep_reward = np.zeros((S * n, 2))
     ep_start = np.rint(obs[:, 27:29] * target).astype(np.int64)
-    count = 0  # updates done
     while live.any():
         # -- rollout: n steps of every cell -------------------------------------------
         buf_obs = np.empty((T + 1, S * n, N_OBS), np.float32)
@@ -370,12 +320,7 @@ def train(
             done = term[t] | cut[t]
             js = np.flatnonzero(done & live)
             if len(js):  # episodes ended: record them, tell the optimizer
-                runs = run_of[js]
-                # the k-th episode of its run that ended at this step
-                rank = np.arange(len(js)) - np.searchsorted(runs, runs)
-                index = done_eps[runs] + rank + 1
-                keep = index <= c.episodes
-                js, runs, rank, index = js[keep], runs[keep], rank[keep], index[keep]
+                js, runs, rank, index = number_episodes(js, n, done_eps, c.episodes)
                 ok = log.add(
                     "train", info, js, runs, index, ep_reward[js], ep_start[js]
                 )
@@ -390,7 +335,6 @@ def train(
                         steps=np.repeat(steps[at], 2),
                         runs=np.stack([2 * runs[at], 2 * runs[at] + 1], 1).ravel(),
                     )
-                done_eps += np.bincount(runs, minlength=S)
                 for s in runs[index == c.episodes]:  # their rollout ends here
                     live[run_of == s] = False
                     cut[t, run_of == s] = True  # bootstrap from V(next state)
@@ -429,25 +373,15 @@ def train(
         advantage = by_run(ret, S) - values[:, :T1]
         policy_loss = -(logp * advantage.detach() * w).sum()
         value_loss = 0.5 * (advantage.pow(2) * w).sum()
-        loss = (
-            policy_loss
-            + c.value_coef * value_loss
-            - c.entropy_coef * (entropy * w).sum()
-        )
+        bonus = (entropy * w).sum()
+        loss = policy_loss + c.value_coef * value_loss - c.entropy_coef * bonus
         # -- the GM step, and what it measured ----------------------------------------
         opt.zero_grad()
         loss.backward()
         opt.step()
         count += 1
         stepped = [s for s in range(S) if final[s] is None]
-        sums = opt.update_abs_sum().sum(1).view(S, 2)
-        updates += [(count, int(done_eps[s]), s, *sums[s].tolist()) for s in stepped]
-        if count % c.layer_stats_every == 0:
-            stats = opt.layer_stats()
-            stats = torch.stack([stats[k] for k in LAYER_STATS], -1)
-            layer_rows += [
-                (count, int(done_eps[s]), s, stats[2 * s : 2 * s + 2]) for s in stepped
-            ]
+        log.add_update(count, done_eps, stepped, count % c.layer_stats_every == 0)
         for s in finished:
             final[s] = {
                 k: p.detach()[2 * s : 2 * s + 2].clone()
@@ -457,72 +391,29 @@ def train(
     with torch.no_grad():
         for k, p in net.named_parameters():
             p.copy_(torch.cat([final[s][k] for s in range(S)]))
-    m = c.test_num_envs
+    m, tests = c.test_num_envs, np.zeros(S, np.int64)
     env = make_env(c, S * m, "empty")
     obs, _ = env.reset()
-    run_of, tests = np.arange(S * m) // m, np.zeros(S, np.int64)
     reward, done_prev = np.zeros((S * m, 2)), np.zeros(S * m, bool)
     while (tests < c.test_episodes).any():
-        obs, _, term_, trunc_, info = env.step(
-            act(net, obs, rngs["test"], c.test_greedy)
-        )
+        actions = act(net, obs, rngs["test"], c.test_greedy)
+        obs, _, term_, trunc_, info = env.step(actions)
         reward += info["reward_per_robot"]
         done = term_ | trunc_
         js = np.flatnonzero(done & ~done_prev)
-        runs = run_of[js]
-        index = tests[runs] + np.arange(len(js)) - np.searchsorted(runs, runs) + 1
-        js, runs, index = (x[index <= c.test_episodes] for x in (js, runs, index))
+        js, runs, _, index = number_episodes(js, m, tests, c.test_episodes)
         log.add("test", info, js, runs, index, reward[js], np.zeros((len(js), 2), int))
-        tests += np.bincount(runs, minlength=S)
         reward[done] = 0.0
         done_prev = done
     log.close()
-    names = [name for name, _ in net.named_parameters()]
-    optimum = optimal_task_time(env.tables)
-    results = []
-    for s, episodes in enumerate(log.tables()):
-        results.append(RunResult(
-            dataclasses.replace(c, seed=seeds[s]),
-            episodes,
-            update_table([u for u in updates if u[2] == s]),
-            layer_table([row for row in layer_rows if row[2] == s], names),
-            summarize(episodes, optimum),
-            dict(opt.run_state(2 * s)),
-            {robot: {k: w[i] for k, w in final[s].items()} for i, robot in enumerate(ROBOTS)},
-        ))  # fmt: skip
-    return results
+    configs = [dataclasses.replace(c, seed=s) for s in seeds]  # one per run
+    return log.results(configs, final, optimal_task_time(env.tables))
 
 
 def make_env(c: A2CConfig, cells: int, start: str) -> RobotCellVectorEnv:
     """The vector env of `cells` cells with the config's rules."""
-    return RobotCellVectorEnv(
-        cells,
-        start=start,
-        step_reward=c.step_reward,
-        shared_reward=c.shared_reward,
-        finite_order=c.finite_order,
-        split_loading=c.split_loading,
-    )
-
-
-def parse_seeds(text: str) -> tuple[int, ...]:
-    """ "0-9", "3" or "0,2,5-7" → the seeds, in order; ValueError if empty or repeated."""
-    seeds: list[int] = []
-    try:
-        for part in filter(None, text.replace(" ", "").split(",")):
-            lo, _, hi = part.partition("-")
-            seeds += range(int(lo), int(hi or lo) + 1)
-    except ValueError:
-        raise ValueError(
-            f"--seeds must look like 0-9 or 0,2,5-7, got {text!r}"
-        ) from None
-    if not seeds:
-        raise ValueError(
-            f"--seeds {text!r} names no seed (a range lo-hi needs lo <= hi)"
-        )
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"--seeds {text!r} names a seed twice")
-    return tuple(seeds)
+    rules = ("step_reward", "shared_reward", "finite_order", "split_loading")
+    return RobotCellVectorEnv(cells, start=start, **{k: getattr(c, k) for k in rules})
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -533,48 +424,27 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gmrl_lite train robot-cell",
                                      description=__doc__.split("\n")[0])  # fmt: skip
     add_arguments(parser, A2CConfig, skip=("block",))
-    parser.add_argument(
-        "--seeds", help="train these seeds at once, e.g. 0-9: OUT/seed-K per run"
-    )
-    parser.add_argument(
-        "--out", type=Path, required=True, help="the run folder to write"
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add = parser.add_argument
+    add("--seeds", help="train these seeds at once, e.g. 0-9: OUT/seed-K per run")
+    add("--out", type=Path, required=True, help="the run folder to write")
+    add("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     try:
         block = parse_seeds(args.seeds) if args.seeds else (args.seed,)
         config = from_arguments(A2CConfig, args, seed=block[0], block=block)
         outs = [args.out / f"seed-{s}" for s in block] if args.seeds else [args.out]
-        for out in outs:
-            if out.exists() and any(out.iterdir()):
-                raise FileExistsError(f"{out} is not empty; choose another --out")
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / ".written").touch()
-        (args.out / ".written").unlink()
-    except (ValueError, FileExistsError) as err:
+        check_writable(args.out, outs)
+    except (ValueError, OSError) as err:
         parser.error(str(err))
-    except OSError as err:
-        parser.error(f"cannot write the run folder {args.out}: {err.strerror or err}")
     started = time.perf_counter()
     results = train(config, progress=not args.no_progress)
     seconds = (time.perf_counter() - started) / len(results)
     command = ["python", "-m", "gmrl_lite", *sys.argv[1:]] if argv is None else None
     for result, out in zip(results, outs, strict=True):
         save(result, out, command, seconds)
-    keys = ("train", "test", "optimal_task_time")
-    shown = [{"seed": r.config.seed, **{k: r.summary[k] for k in keys if k in r.summary}}
-             for r in results]  # fmt: skip
+    shown = [{"seed": r.config.seed, **r.summary} for r in results]
     print(json.dumps(shown[0] if len(shown) == 1 else shown, indent=2))
     return 0
 
 
-__all__ = [
-    "EPISODE_COLUMNS",
-    "A2CConfig",
-    "ActorCritic",
-    "RunResult",
-    "main",
-    "save",
-    "summarize",
-    "train",
-]
+__all__ = ["A2CConfig", "ActorCritic", "RunResult", "main", "train"]

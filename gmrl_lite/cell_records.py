@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import torch
 
 from gmrl_lite.config import provenance, to_bytes, write_atomic, write_json, write_table
 
@@ -55,6 +56,8 @@ class EpisodeLog:
         quiet = not progress or self.report is not None
         self.bar = tqdm(total=total, unit="ep", disable=quiet)
         self.recent = np.zeros((runs, 100))  # the last 100 training successes per run
+        self.updates: list[tuple] = []  # (update, episodes done, run, Σ|M∘u| per robot)
+        self.layer_rows: list[tuple] = []  # (update, episodes done, run, layer stats)
 
     def add(self, phase: str, info: dict, js, runs, index, reward, start) -> np.ndarray:
         """The episodes that ended in cells `js` (of `runs`, numbered `index`);
@@ -81,8 +84,42 @@ class EpisodeLog:
                 )
         return success
 
+    def add_update(
+        self, count: int, done: np.ndarray, runs: list[int], layers: bool
+    ) -> None:
+        """What the optimizer measured in update `count` of `runs` (with
+        `done` episodes per run so far); per-layer statistics if `layers`."""
+        sums = self.opt.update_abs_sum().sum(1).view(self.runs, 2)
+        self.updates += [(count, int(done[s]), s, *sums[s].tolist()) for s in runs]
+        if layers:
+            stats = self.opt.layer_stats()
+            stats = torch.stack([stats[k] for k in LAYER_STATS], -1)
+            self.layer_rows += [
+                (count, int(done[s]), s, stats[2 * s : 2 * s + 2]) for s in runs
+            ]
+
     def close(self) -> None:
         self.bar.close()
+
+    def results(
+        self, configs: list[Any], networks: list[dict], optimum: int | None
+    ) -> list[RunResult]:
+        """One RunResult per run; `networks[s]`: run s's weights, both robots
+        stacked (name → (2, ...))."""
+        names = list(networks[0])
+        out = []
+        for s, episodes in enumerate(self.tables()):
+            out.append(RunResult(
+                configs[s],
+                episodes,
+                update_table([u for u in self.updates if u[2] == s]),
+                layer_table([row for row in self.layer_rows if row[2] == s], names),
+                summarize(episodes, optimum),
+                dict(self.opt.run_state(2 * s)),
+                {robot: {k: w[i] for k, w in networks[s].items()}
+                 for i, robot in enumerate(ROBOTS)},
+            ))  # fmt: skip
+        return out
 
     def tables(self) -> list[pd.DataFrame]:
         """One episodes table per run (EPISODE_COLUMNS), in time order."""
@@ -102,6 +139,21 @@ class EpisodeLog:
             df[by_run == s].reset_index(drop=True)[list(EPISODE_COLUMNS)]
             for s in range(self.runs)
         ]
+
+
+def number_episodes(
+    cells: np.ndarray, cells_per_run: int, done: np.ndarray, limit: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The episodes that ended at one step in `cells` (sorted; run r owns
+    cells r·cells_per_run, ...): kept are those within a run's first `limit`,
+    each with its run, its rank among its run's episodes of this step and its
+    number (1-based).  Adds them to `done`, the episodes per run so far."""
+    runs = cells // cells_per_run
+    rank = np.arange(len(cells)) - np.searchsorted(runs, runs)
+    index = done[runs] + rank + 1
+    keep = index <= limit
+    done += np.bincount(runs[keep], minlength=len(done))
+    return cells[keep], runs[keep], rank[keep], index[keep]
 
 
 def update_table(rows: list[tuple]) -> pd.DataFrame:

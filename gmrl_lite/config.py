@@ -185,3 +185,53 @@ def provenance(command: list[str] | None = None) -> dict[str, Any]:
         "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
+
+
+def require(config: Any, rules: dict[str, tuple[bool, str]]) -> None:
+    """ValueError naming the first field of `config` whose rule fails:
+    `rules` maps a field to (whether its value is allowed, what is allowed)."""
+    for name, (ok, allowed) in rules.items():
+        if not ok:
+            value = getattr(config, name)
+            raise ValueError(f"{name} must be {allowed}, got {value!r}")
+
+
+def is_count(value: Any, low: int = 0) -> bool:
+    """Whether `value` is an int (not a bool) >= `low`."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= low
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """ "0-9", "3" or "0,2,5-7" → the seeds, in order; ValueError if empty or repeated."""
+    seeds: list[int] = []
+    try:
+        for part in filter(None, text.replace(" ", "").split(",")):
+            lo, _, hi = part.partition("-")
+            seeds += range(int(lo), int(hi or lo) + 1)
+    except ValueError:
+        raise ValueError(
+            f"--seeds must look like 0-9 or 0,2,5-7, got {text!r}"
+        ) from None
+    if not seeds:
+        raise ValueError(
+            f"--seeds {text!r} names no seed (a range lo-hi needs lo <= hi)"
+        )
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"--seeds {text!r} names a seed twice")
+    return tuple(seeds)
+
+
+def check_writable(root: Path, folders: list[Path]) -> None:
+    """Before a run writes anything: every folder in `folders` is empty or
+    new, and `root` can be written (FileExistsError or OSError otherwise)."""
+    for out in folders:
+        if out.exists() and any(out.iterdir()):
+            raise FileExistsError(f"{out} is not empty; choose another --out")
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        (root / ".written").touch()
+        (root / ".written").unlink()
+    except OSError as err:
+        raise OSError(
+            f"cannot write the run folder {root}: {err.strerror or err}"
+        ) from None

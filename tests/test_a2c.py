@@ -13,15 +13,9 @@ import pytest
 import torch
 from scipy import stats
 
-from gmrl_lite.a2c import (
-    EPISODE_COLUMNS,
-    A2CConfig,
-    ActorCritic,
-    nstep_returns,
-    parse_seeds,
-    save,
-    train,
-)
+from gmrl_lite.a2c import A2CConfig, ActorCritic, nstep_returns, train
+from gmrl_lite.cell_records import EPISODE_COLUMNS, save
+from gmrl_lite.config import parse_seeds
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 
 TINY = dict(episodes=24, test_episodes=8, num_envs=4, test_num_envs=4)
@@ -72,7 +66,7 @@ def test_each_network_of_the_batch_is_an_ordinary_mlp():
 
 def test_initialisation_is_per_run_and_like_nn_linear():
     def weights(seeds):
-        net = ActorCritic(2 * len(seeds))
+        net = ActorCritic(2 * len(seeds), (10, 10), (10, 10))
         gens = [g for s in seeds for g in [torch.Generator().manual_seed(s)] * 2]
         net.reset_parameters(gens)
         return net
