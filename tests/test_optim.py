@@ -791,3 +791,21 @@ def test_bench_gm_prints_its_ratios_last(capsys):
     )
     table = "\n".join(lines)
     assert all("ensemble-20" in table and m in table for m in METHODS)
+
+
+def test_the_core_imports_only_torch_numpy_and_gymnasium():
+    """`from gmrl_lite import GMAdam` in a fresh interpreter pulls in none of
+    the course's or the studies' dependencies (pyproject's extras)."""
+    import subprocess
+    import sys
+
+    heavy = ("pandas", "scipy", "matplotlib", "dask", "papermill", "pettingzoo",
+             "mujoco", "ale_py", "pyarrow", "ipywidgets", "stable_baselines3")  # fmt: skip
+    code = (
+        "import sys; import gmrl_lite; from gmrl_lite import GMAdam; "
+        f"print(','.join(m for m in {heavy!r} if m in sys.modules))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    assert done.stdout.strip() == ""
