@@ -349,6 +349,48 @@ def write_report(root: Path = DEFAULT_OUT, episodes: int = 5000) -> pd.DataFrame
     return summary
 
 
+def _num(x: float) -> str:
+    """A figure as the README writes it: whole numbers from 10 up, else 3 digits."""
+    return f"{x:.0f}" if abs(x) >= 10 else f"{x:.3g}"
+
+
+TABLE_FIGURES = (  # (table.csv figure, README header, digits)
+    ("converged", "converged (episode)", 0),
+    ("test_success_rate", "test success", 2),
+    ("test_reward_scara", "test reward", 0),
+    ("test_task_time_median", "test task time (optimum 83)", 0),
+    ("test_wp_per_episode", "pieces / test episode", 1),
+)
+
+
+def markdown(root: Path = DEFAULT_OUT) -> str:
+    """The README's two tables of the study in `root`: per setting IQM [95 %
+    CI], and the paper's claims with their comparisons (ours − other [CI])."""
+    table = pd.read_csv(root / "table.csv")
+    claim_table = pd.read_csv(root / "claims.csv").set_index("claim")
+    head = ["setting", "seeds", *(h for _, h, _ in TABLE_FIGURES)]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for _, r in table.iterrows():
+        cells = [r.setting, str(r.seeds)]
+        for name, _, d in TABLE_FIGURES:
+            lo, mid, hi = (r[f"{name}_{k}"] for k in ("lo", "iqm", "hi"))
+            cells.append(f"{mid:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]")
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "| the paper's claim | comparisons that hold | verdict | "
+              "our figures: ours − other [95 % CI] |", "| --- | --- | --- | --- |"]  # fmt: skip
+    for _, r in pd.read_csv(root / "reproduction.csv").iterrows():
+        parts = dict(REPRODUCTION)[r.claim]
+        found = [claim_table.loc[p] for p in parts if p in claim_table.index]
+        evidence = "; ".join(
+            f"{f.a} vs {f.b}, {f.figure}: {_num(f.difference)} "
+            f"[{_num(f.ci_low)}, {_num(f.ci_high)}]"
+            for f in found
+        )
+        held = f"{r.held} of {r.comparisons}"
+        lines.append(f"| {r.claim} | {held} | **{r.verdict}** | {evidence} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """`python -m gmrl_lite study robot-cell [--workers N] [--report-only]`."""
     from gmrl_lite.sweep import Spec, run_sweep
@@ -362,7 +404,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report-only", action="store_true",
                         help="only rewrite the report tables from the finished runs")  # fmt: skip
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--markdown", action="store_true",
+                        help="print the README's tables of the committed study")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.markdown:
+        print(markdown(ROOT / Spec.from_file(SPEC).out), end="")
+        return 0
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
     spec = Spec.from_file(SPEC)

@@ -108,3 +108,12 @@ def test_reproduction_verdicts_follow_their_comparisons():
     )
     others = reproduction(table(["reproduced"])).set_index("claim")
     assert others.loc[REPRODUCTION[-1][0], "verdict"] == "not tested"
+
+
+def test_the_readme_shows_the_committed_study():
+    """The README's two robot-cell tables are what `study robot-cell
+    --markdown` renders from the committed data, line for line."""
+    readme = (cell_study.ROOT / "README.md").read_text()
+    lines = cell_study.markdown().splitlines()
+    missing = [line for line in lines if line and line not in readme]
+    assert len(lines) > 10 and not missing, missing[:3]
