@@ -42,9 +42,16 @@ def optimal_plan(tables: CellTables | None = None) -> list[tuple[int, int]]:
     raise RuntimeError("the targets cannot be reached from the empty cell")
 
 
+_TASK_TIMES: dict[int, tuple[CellTables, int]] = {}  # id → (tables, optimum)
+
+
 def optimal_task_time(tables: CellTables | None = None) -> int:
-    """The minimum number of steps to deliver `target` WP1 and `target` WP2."""
-    return len(optimal_plan(tables))
+    """The minimum number of steps to deliver `target` WP1 and `target` WP2
+    (searched once per tables object: `cell_tables` hands out one per rule set)."""
+    t = cell_tables() if tables is None else tables
+    if id(t) not in _TASK_TIMES or _TASK_TIMES[id(t)][0] is not t:
+        _TASK_TIMES[id(t)] = (t, len(optimal_plan(t)))
+    return _TASK_TIMES[id(t)][1]
 
 
 def reachable_states(tables: CellTables | None = None) -> np.ndarray:
