@@ -76,12 +76,21 @@ def _rounded(widget: widgets.Widget, value: Any) -> Any:
     return value
 
 
+COMPUTING = "<i>computing…</i>"
+"""What a SliderExplorer's status label shows while it renders a new position."""
+
+
 class SliderExplorer(widgets.VBox):
     """Sliders over an Output that shows `render(**values)` for their values.
+
+    While `render` computes a new position, a label beside the sliders says
+    "computing…" (a slow render, e.g. a short training run, shows that it is
+    working); revisited positions come from the cache at once.
 
     Attributes:
         sliders: the sliders, by the keyword of `render` they set.
         output: the Output holding the current image.
+        status: the label that says "computing…" while a new figure is made.
         renders: how many figures `render` has made (cache misses).
     """
 
@@ -102,8 +111,11 @@ class SliderExplorer(widgets.VBox):
         self._cache: OrderedDict[tuple, tuple[Figure, bytes]] = OrderedDict()
         for slider in self.sliders.values():
             slider.observe(self._on_change, names="value")
-        controls = widgets.HBox(list(self.sliders.values()))
+        self.status = widgets.HTML(layout=widgets.Layout(min_width="8em"))
+        self.status.add_class("gm-explorer-status")
+        controls = widgets.HBox([*self.sliders.values(), self.status])
         super().__init__([controls, self.output])
+        self.add_class("gm-explorer")
         self.redraw()
 
     def key(self, **values: Any) -> tuple:
@@ -138,7 +150,12 @@ class SliderExplorer(widgets.VBox):
     def redraw(self) -> None:
         """Show the image for the sliders' current values."""
         # replacing the outputs in one assignment: no flicker, no kernel needed
-        self.output.outputs = (png_output(self.png()),)
+        if self.key() not in self._cache:
+            self.status.value = COMPUTING
+        try:
+            self.output.outputs = (png_output(self.png()),)
+        finally:
+            self.status.value = ""
 
     def _on_change(self, change: dict) -> None:
         self.redraw()

@@ -340,6 +340,14 @@ class Notebook:
         before = images.evaluate_all("els => els.map(e => e.src)")
         readout = slider.locator(".widget-readout")
         value_before = readout.inner_text()
+        # a SliderExplorer says "computing…" while it renders: watch for it
+        explorer = slider.locator(
+            "xpath=ancestor::div[contains(concat(' ', normalize-space(@class), ' '),"
+            " ' gm-explorer ')][1]"
+        )
+        in_explorer = explorer.count() > 0
+        if in_explorer:
+            explorer.evaluate(_WATCH_COMPUTING)
         handle = slider.locator(".noUi-handle").first
         handle.focus()
         page.keyboard.press("ArrowRight")
@@ -366,12 +374,15 @@ class Notebook:
         after = images.evaluate_all("els => els.map(e => e.src)")
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         cell.screenshot(path=str(ARTIFACTS / f"{self.name}-{label}{index}-moved.png"))
+        seen = in_explorer and explorer.evaluate("box => box.dataset.sawComputing")
         return {
             "value_before": value_before,
             "value_after": value_after,
             "before": before,
             "after": after,
             "changed": changed,
+            "in_explorer": in_explorer,
+            "computing_seen": seen == "1",
         }
 
     def buttons(self, description: str = "train live") -> Any:
@@ -419,6 +430,20 @@ class Notebook:
         slug = re.sub(r"\W+", "-", description).strip("-")
         box.screenshot(path=str(ARTIFACTS / f"{self.name}-{slug}{index}-pressed.png"))
         return {"before": before, "after": after}
+
+
+# Marks a SliderExplorer's box once its status label has said "computing…"
+# (gmrl_lite.widgets.COMPUTING), however briefly: a MutationObserver sees
+# every DOM change the widget messages make, painted or not.
+_WATCH_COMPUTING = """box => {
+  box.dataset.sawComputing = '';
+  const look = () => {
+    if (/computing/.test(box.innerText)) box.dataset.sawComputing = '1';
+  };
+  if (box._computingObserver) box._computingObserver.disconnect();
+  box._computingObserver = new MutationObserver(look);
+  box._computingObserver.observe(box, {subtree: true, childList: true, characterData: true});
+}"""
 
 
 # The state of a live button's box (gmrl_lite.widgets.live_button): the

@@ -16,7 +16,10 @@ total (conditions waited for, never timed).
 Self-tests on generated notebooks show the harness can fail: it sees a
 slider's plot change, it sees an error inside a widget's Output, and it sees
 a live button's figure and full bar, and the one line of a button pressed
-before its inputs exist.
+before its inputs exist.  Every λ slider of a course notebook sits in a
+`SliderExplorer`, which must say "computing…" while it draws a new position
+(a MutationObserver sees it however briefly; the self-test's slow explorer
+and plain `interactive` slider show the harness tells the two apart).
 
 Screenshots go to test-artifacts/browser/.  All tests share one JupyterLab
 server and one Chromium (xdist group "browser").  Without Chromium they skip,
@@ -69,6 +72,26 @@ SLIDER_NB = [
         "    lam=w.FloatSlider(0.5, min=0, max=2, step=0.1, description='λ', continuous_update=False),\n"
         "    zeta=w.FloatSlider(0.9, min=0, max=0.99, step=0.01, description='ζ', continuous_update=False),\n"
         "))",
+    ),
+]
+
+EXPLORER_NB = [
+    ("markdown", "# self-test: a slow SliderExplorer"),
+    ("code", "DELAY = 1.0"),
+    (
+        "code",
+        "import time\n"
+        "import matplotlib.pyplot as plt\n"
+        "from IPython.display import display\n"
+        "from gmrl_lite.widgets import lam_slider, slider_explorer\n"
+        "\n"
+        "def render(lam):\n"
+        "    time.sleep(DELAY)\n"
+        "    fig, ax = plt.subplots(figsize=(3, 2))\n"
+        "    ax.plot([0, 1], [0, lam])\n"
+        "    return fig\n"
+        "\n"
+        "display(slider_explorer(render, {'lam': lam_slider(0.5)}))",
     ),
 ]
 
@@ -138,6 +161,9 @@ def lab():
     selftest.mkdir()
     copies["selftest_slider"] = write_notebook(
         selftest / "slider.ipynb", SLIDER_NB
+    ).relative_to(served)
+    copies["selftest_explorer"] = write_notebook(
+        selftest / "explorer.ipynb", EXPLORER_NB
     ).relative_to(served)
     copies["selftest_error"] = write_notebook(
         selftest / "error.ipynb", ERROR_NB
@@ -211,6 +237,10 @@ def test_notebook_runs_in_jupyterlab(lab, nb: Path):
                 f"{nb.name}: λ slider {i} moved {moved['value_before']} -> "
                 f"{moved['value_after']} but its plot did not change"
             )
+            assert moved["in_explorer"] and moved["computing_seen"], (
+                f"{nb.name}: λ slider {i} is not in a SliderExplorer that says "
+                f"'computing…' while it draws a new position: {moved['in_explorer']=}"
+            )
         if count:
             notebook.screenshot("after-sliders")
         shown = notebook.shown_errors()
@@ -239,6 +269,18 @@ def test_harness_sees_a_slider_change_its_plot(lab):
         assert moved["changed"] and moved["after"][0].startswith(
             "data:image/png;base64,"
         )
+        assert not moved["in_explorer"] and not moved["computing_seen"]
+    finally:
+        _close(lab, notebook)
+
+
+def test_harness_sees_a_slow_explorer_say_computing(lab):
+    notebook, summary = _open_and_run(lab, "selftest_explorer")
+    try:
+        assert summary["executed"] == summary["cells"] == 2
+        moved = notebook.move_slider(0, "λ")
+        assert moved["changed"] and moved["in_explorer"] and moved["computing_seen"]
+        assert notebook.shown_errors() == []
     finally:
         _close(lab, notebook)
 

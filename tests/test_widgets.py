@@ -13,6 +13,7 @@ import pytest
 from gmrl_lite.plots import plot_curves, plot_mask_anatomy, plot_mask_with_curves
 from gmrl_lite.supervised import snapshot_layer, train_supervised
 from gmrl_lite.widgets import (
+    COMPUTING,
     SliderExplorer,
     lam_slider,
     live_button,
@@ -59,6 +60,23 @@ def test_explorer_redraws_for_a_new_lambda_and_caches_revisits():
     assert box.renders == 2
     assert box.figure() is first_fig and box.png() == first_png
     assert len(calls) == 2
+
+
+def test_explorer_says_computing_while_it_renders_a_new_position():
+    statuses = []  # the status label's text at each render
+
+    def render(lam):
+        statuses.append(box.status.value if statuses else None)  # first: in __init__
+        fig, ax = plt.subplots(figsize=(2, 2))
+        ax.plot([0, 1], [0, lam])
+        return fig
+
+    box = slider_explorer(render, {"lam": lam_slider(0.5)})
+    assert box.status.value == "" and "gm-explorer" in box._dom_classes
+    box.sliders["lam"].value = 1.0  # a new position: computing…, then cleared
+    assert statuses == [None, COMPUTING] and box.status.value == ""
+    box.sliders["lam"].value = 0.5  # from the cache: no render
+    assert len(statuses) == 2 and box.status.value == ""
 
 
 def test_positions_are_rounded_to_the_slider_step():
