@@ -18,8 +18,16 @@ from gmrl_lite.envs import (
     ENV_ID,
     RobotCellEnv,
     RobotCellVectorEnv,
+    cell_rules,
     make_robot_cell_vec,
     robot_cell,
+)
+from gmrl_lite.envs.cell_rules import (
+    LOCKED_OCCUPANCIES,
+    WP1,
+    WP2,
+    decode_occupancy,
+    encode_occupancy,
 )
 from gmrl_lite.envs.controllers import (
     RandomController,
@@ -28,13 +36,6 @@ from gmrl_lite.envs.controllers import (
     run_episode,
 )
 from gmrl_lite.envs.optimal import optimal_plan, optimal_task_time, reachable_states
-from gmrl_lite.envs.robot_cell import (
-    LOCKED_OCCUPANCIES,
-    WP1,
-    WP2,
-    decode_occupancy,
-    encode_occupancy,
-)
 from gmrl_lite.envs.robot_cell_pz import RobotCellParallelEnv
 
 STEP = -0.1
@@ -104,7 +105,7 @@ LOCK_PATHS = {
 
 def occupancy_graph() -> dict[int, set[int]]:
     """occupancy code -> the codes one joint move leads to (the stations only)."""
-    step = robot_cell.step_occupancy
+    step = cell_rules.step_occupancy
     return {
         o: {
             encode_occupancy(step(decode_occupancy(o), a // 10, a % 10)[0])
@@ -115,7 +116,7 @@ def occupancy_graph() -> dict[int, set[int]]:
 
 
 def test_moves_follow_the_two_routes():
-    names = [m[0] for m in robot_cell.MOVES]
+    names = [m[0] for m in cell_rules.MOVES]
     assert names == [
         "wait",
         "load WP1: IN1->S1",
@@ -129,7 +130,7 @@ def test_moves_follow_the_two_routes():
         "home",
     ]
     route = {WP1: ["IN1"], WP2: ["IN2"]}
-    for _, piece, src, dst in robot_cell.MOVES:
+    for _, piece, src, dst in cell_rules.MOVES:
         if piece is not None:
             assert route[piece][-1] == src
             route[piece].append(dst)
@@ -169,7 +170,7 @@ def test_both_locked_states_are_reached_and_end_with_minus_100(locked):
 
 
 def test_exactly_two_locked_states_and_they_are_reachable():
-    t = robot_cell.cell_tables()
+    t = cell_rules.cell_tables()
     locked = {decode_occupancy(o) for o in np.unique(t.occupancy[t.locked])}
     assert locked == set(LOCKED_OCCUPANCIES)
     for occ in range(27):  # a state is locked iff no move changes anything
@@ -193,7 +194,7 @@ def test_no_dead_ends_the_cell_can_be_emptied_from_every_unlocked_occupancy():
 def test_no_dead_ends_every_reachable_state_can_still_finish(
     finite_order, split_loading
 ):
-    t = robot_cell.cell_tables(finite_order=finite_order, split_loading=split_loading)
+    t = cell_rules.cell_tables(finite_order=finite_order, split_loading=split_loading)
     nxt = t.next_state.reshape(t.n_states, 100)
     can_finish = (t.delivered == t.target).all(axis=1)
     while True:  # grow backwards from the goal states
@@ -295,7 +296,7 @@ def test_shared_rewards_by_default_and_own_rewards_as_an_option():
 
 # ---------------------------------------------------------------- rules
 def test_reach_both_robots_reach_every_move_by_default():
-    assert robot_cell.REACH == (frozenset(range(10)), frozenset(range(10)))
+    assert cell_rules.REACH == (frozenset(range(10)), frozenset(range(10)))
     env = RobotCellEnv()
     play(env, [(5, 1)])  # the SCARA loads WP2, the 6-axis WP1
     assert env.occupancy == (WP1, WP2, 0)
@@ -319,7 +320,7 @@ def test_split_loading_each_robot_loads_only_its_own_buffer():
         env, [(6, 0), (0, 2), (7, 3), (8, 4)], occupancy=(0, WP2, 0)
     )
     assert env.delivered == (0, 1)
-    t = robot_cell.cell_tables(split_loading=True)
+    t = cell_rules.cell_tables(split_loading=True)
     moved = t.moved.reshape(t.n_states, 10, 10, 2)
     assert not moved[:, 5, :, 0].any() and not moved[:, :, 1, 1].any()
     assert moved[:, 1, :, 0].any() and moved[:, :, 5, 1].any()
@@ -360,7 +361,7 @@ def test_finite_order_never_loads_beyond_the_target():
     play(env, last, delivered=(19, 20))
     assert env.occupancy == (WP1, WP2, WP1)
     # exhaustively: from every reachable state, no joint move loads a surplus piece
-    t = robot_cell.cell_tables(finite_order=True)
+    t = cell_rules.cell_tables(finite_order=True)
     reached = np.flatnonzero(reachable_states(t))
     cells = np.array([decode_occupancy(o) for o in range(27)])[t.occupancy[reached]]
     in_cell = np.stack([(cells == WP1).sum(1), (cells == WP2).sum(1)], -1)
@@ -453,7 +454,7 @@ def test_invariants_over_random_action_sequences(actions):
         last = info["delivered"]
         assert obs.dtype == np.float32 and env.observation_space.contains(obs)
         assert obs[:27].sum() == 1 and set(np.unique(obs[:27])) <= {0.0, 1.0}
-        assert robot_cell.encode_occupancy(occ) == int(obs[:27].argmax())
+        assert cell_rules.encode_occupancy(occ) == int(obs[:27].argmax())
         np.testing.assert_allclose(obs[27:], info["delivered"] / 20)
         assert info["locked"] == (occ in LOCKED_OCCUPANCIES)
         if terminated or truncated:
@@ -577,14 +578,14 @@ def test_optimal_task_time_is_exact_and_replays():
     # and a step serves at most one move per station: at least 240 / 3 steps
     assert len(plan) >= 40 * 6 // 3
     for kwargs in ({"split_loading": True}, {"finite_order": True}):
-        assert optimal_task_time(robot_cell.cell_tables(**kwargs)) == 83
+        assert optimal_task_time(cell_rules.cell_tables(**kwargs)) == 83
 
 
 def test_optimum_of_a_smaller_cell():
     # one of each, 8 moves in all: the two pieces overlap, two moves per step
     # from the second step on (e.g. WP2 enters S2, then WP1 enters S1 while
     # the WP2 moves on to S3), so 6 steps, not 8
-    plan = optimal_plan(robot_cell.cell_tables(target=1))
+    plan = optimal_plan(cell_rules.cell_tables(target=1))
     assert len(plan) == 6
     env = RobotCellEnv(target=1)
     _, reward, terminated, _, info = play(env, plan)

@@ -15,7 +15,8 @@ from typing import Any
 
 import gymnasium as gym
 
-from gmrl_lite.envs.robot_cell import LOCKED_OCCUPANCIES, MOVES, RobotCellEnv
+from gmrl_lite.envs.cell_rules import LOCKED_OCCUPANCIES, MOVES
+from gmrl_lite.envs.robot_cell import RobotCellEnv
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 
 ENV_ID = "gmrl_lite/RobotCell-v0"

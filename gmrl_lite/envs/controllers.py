@@ -18,7 +18,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from gmrl_lite.envs.robot_cell import (
+from gmrl_lite.envs.cell_rules import (
     EMPTY,
     LOCKED_OCCUPANCIES,
     MOVES,

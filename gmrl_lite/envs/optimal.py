@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gmrl_lite.envs.robot_cell import CellTables, cell_tables
+from gmrl_lite.envs.cell_rules import CellTables, cell_tables
 
 
 def optimal_plan(tables: CellTables | None = None) -> list[tuple[int, int]]:

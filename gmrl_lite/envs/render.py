@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from gmrl_lite.envs.robot_cell import LOCKED_OCCUPANCIES, WP1, WP2
+from gmrl_lite.envs.cell_rules import LOCKED_OCCUPANCIES, WP1, WP2
 
 COLORS = {WP1: "#1f77b4", WP2: "#ff7f0e"}
 _SYMBOL = {0: " . ", WP1: "WP1", WP2: "WP2"}

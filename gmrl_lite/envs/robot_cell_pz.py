@@ -16,7 +16,8 @@ import numpy as np
 from gymnasium import logger, spaces
 from pettingzoo import ParallelEnv
 
-from gmrl_lite.envs.robot_cell import N_ACTIONS, N_OBS, ROBOTS, RobotCellEnv
+from gmrl_lite.envs.cell_rules import N_ACTIONS, N_OBS, ROBOTS
+from gmrl_lite.envs.robot_cell import RobotCellEnv
 
 
 class RobotCellParallelEnv(ParallelEnv):

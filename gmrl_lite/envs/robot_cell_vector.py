@@ -22,15 +22,15 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from gmrl_lite.envs.robot_cell import (
+from gmrl_lite.envs.cell_rules import (
     N_ACTIONS,
     N_OBS,
     N_OCC,
-    RobotCellEnv,
     decode_occupancy,
     make_state,
     random_delivered,
 )
+from gmrl_lite.envs.robot_cell import RobotCellEnv
 
 
 class RobotCellVectorEnv(VectorEnv):
