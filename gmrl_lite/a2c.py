@@ -56,7 +56,7 @@ from gmrl_lite.config import (
     parse_seeds,
     require,
 )
-from gmrl_lite.envs.robot_cell import N_ACTIONS, N_OBS
+from gmrl_lite.envs.cell_rules import N_ACTIONS, N_OBS
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 from gmrl_lite.optim import METHODS, GMAdam
 
