@@ -27,7 +27,14 @@ from matplotlib.figure import Figure
 
 from gmrl_lite.cell_study import DEFAULT_OUT, METHODS, setting
 from gmrl_lite.envs.optimal import optimal_task_time
-from gmrl_lite.plots import METHOD_COLORS
+from gmrl_lite.plots import (
+    METHOD_COLORS,
+    SMALL,
+    WIDTH,
+    label,
+    legend_below,
+    no_data,
+)
 from gmrl_lite.stats import bin_edges, iqm_band
 
 TAGS = ["key", "group", "setting", "method", "network", "lam", "seed"]
@@ -38,11 +45,6 @@ NETWORK_SETTINGS = ("wogm", "m-wgm", *_LARGE)
 BIN = 100  # training episodes per point of a curve
 CONVERGED = 0.9  # converged: the 100-episode training success rate reaches it
 QUANTILES = np.linspace(0, 1, 41)  # of each seed's distribution over test episodes
-LABELS = {
-    "reward_scara": "team reward per episode",
-    "work_pieces": "work pieces delivered per episode (of 40)",
-    "steps": "task time (steps)",
-}
 
 
 @dataclass
@@ -118,13 +120,17 @@ def plot_band(
     x: str = "episode",
     label_order: Sequence[str] | None = None,
 ) -> Axes:
-    """Per value of `by`, a line (the IQM) and a shaded band (the CI)."""
+    """Per value of `by`, a line (the IQM) and a shaded band (the CI); "no
+    data" when `band` is empty."""
     for name in label_order or list(dict.fromkeys(band[by])):
         part = band[band[by] == name].sort_values(x)
         if len(part):
             style = _style(str(name))
-            ax.plot(part[x], part.iqm, label=str(name), **style)
+            marker = "o" if len(part) == 1 else None
+            ax.plot(part[x], part.iqm, label=str(name), marker=marker, **style)
             ax.fill_between(part[x], part.low, part.high, alpha=0.2, lw=0, **style)
+    if not ax.lines:
+        no_data(ax)
     ax.grid(alpha=0.3)
     return ax
 
@@ -148,25 +154,38 @@ def _bars(
         n, total = len(v), runs.get(name, 0)
         short = name.replace(" 20x20x20", "\n3×20").replace(" λ", "\nλ")
         ticks.append(short + ("" if n == total else f"\nn={n}/{total}"))
-    ax.set_xticks(range(len(order)), ticks, fontsize=8)
+    ax.set_xticks(range(len(order)), ticks, fontsize=SMALL)
     ax.grid(alpha=0.3, axis="y")
+    if not len(seeds):
+        no_data(ax)
     return band.reset_index()
 
 
 def _finish(
     fig: Figure, title: str, bands: list[pd.DataFrame], note: str = ""
 ) -> Figure:
-    """Title, and the caption 'IQM over N seeds, 95 % bootstrap CI'."""
+    """Title, the caption 'IQM over N seeds, 95 % bootstrap CI', panel
+    titles at 10 pt and one legend under the panels."""
     n = pd.concat([b.n for b in bands]).dropna().astype(int)
-    seeds = f"{n.max()}" if n.min() == n.max() else f"{n.min()}–{n.max()}"
+    if not len(n):
+        seeds = "0"
+    else:
+        seeds = f"{n.max()}" if n.min() == n.max() else f"{n.min()}–{n.max()}"
     caption = f"IQM over {seeds} seeds, 95 % bootstrap CI" + (note and f"; {note}")
     fig.suptitle(f"{title}\n{caption}", fontsize=11)
+    for ax in fig.axes:
+        ax.title.set_fontsize(10)
+    legend_below(fig)
     return fig
 
 
 def _panels(ratios: Sequence[float] = (1, 1)) -> tuple[Figure, list[Axes]]:
     fig, axes = plt.subplots(
-        1, len(ratios), figsize=(13, 4.4), width_ratios=ratios, layout="constrained"
+        1,
+        len(ratios),
+        figsize=(WIDTH, 4.2),
+        width_ratios=ratios,
+        layout="constrained",
     )
     return fig, list(axes)
 
@@ -177,9 +196,9 @@ def _curve_and_bars(
     """Left: rewards over training, or else the per-seed distribution over
     the test episodes (quantiles); right: the mean per seed over the test."""
     ep = study.episodes[study.episodes.setting.isin(settings)]
-    ep = ep[ep.success] if y == "steps" else ep  # task time: successful only
+    ep = ep[ep.success.astype(bool)] if y == "steps" else ep  # task time: successful
     test = ep[ep.phase == "test"]
-    fig, (ax, bx) = _panels((2, 1))
+    fig, (ax, bx) = _panels((3, 2))
     if y == "reward_scara":
         x, curve = "episode", iqm_band(ep[ep.phase == "train"], "episode", y, bin=BIN)
         ax.set(title="over training", xlabel="training episode")
@@ -188,17 +207,17 @@ def _curve_and_bars(
         q = test.groupby(["setting", "seed"])[y].quantile(QUANTILES)
         x, q = "q", q.rename_axis(["setting", "seed", "q"]).reset_index()
         curve = iqm_band(q, x, y)
-        ax.set(title="distribution over the test episodes (quantiles per seed)")
+        ax.set(title="over the test episodes: quantiles per seed")
         ax.set_xlabel("share of a seed's test episodes with a smaller value")
     plot_band(ax, curve, x=x, label_order=settings)
     bars = _bars(bx, study, test, y, settings)
     tests = study.summary.test_episodes.max()
-    bx.set(title=f"mean per seed over the {tests} test episodes", ylabel=LABELS[y])
-    ax.set_ylabel(LABELS[y])
+    what = label("task_time" if y == "steps" else y)  # steps of successful episodes
+    bx.set(title=f"mean per seed, {tests} test episodes", ylabel=what)
+    ax.set_ylabel(what)
     line = {"work_pieces": (40, "target 20 + 20"), "steps": (study.optimum, "optimum")}
     for a in (ax, bx) if y in line else ():
         a.axhline(line[y][0], c="k", ls=":", label=f"{line[y][1]} ({line[y][0]})")
-    ax.legend(fontsize=8)
     return _finish(fig, title, [curve, bars], note)
 
 
@@ -217,7 +236,6 @@ def fig_gradients(study: Study, methods: Sequence[str] = METHODS) -> Figure:
         ax.set(title=f"{what} per {BIN} episodes", xlabel="training episode")
         ax.set_ylabel("Σ|M∘u| per backward pass")
     axes[1].set_yscale("log")
-    axes[0].legend(fontsize=8)
     note = "F-/U-WGM recompute masks at first success + k·1000 episodes"
     title = "Gradients propagating through the network (2×10)"
     return _finish(fig, title, [mean, peak], note)
@@ -227,8 +245,8 @@ def fig_active_neurons(study: Study, methods: Sequence[str] = METHODS) -> Figure
     """Paper Fig. "Active neurons in back-prop": share of the neurons (rows
     of a weight matrix) with any active weight, over training and per layer."""
     la = study.layers[study.layers.setting.isin(methods)]
-    la = la[la.layer.str.endswith(".weight")]
-    names = la.layer.str.removesuffix(".weight")
+    la = la[la.layer.astype(str).str.endswith(".weight")]
+    names = la.layer.astype(str).str.removesuffix(".weight")
     order = sorted(set(names), key=lambda n: (n.split(".")[0] != "body", n))
     la = la.assign(pct=100 * la.active_neuron_share, position=names.map(order.index))
     curve = iqm_band(la, "episode", "pct", bin=BIN)
@@ -238,10 +256,9 @@ def fig_active_neurons(study: Study, methods: Sequence[str] = METHODS) -> Figure
     plot_band(bx, per_layer, x="position", label_order=methods)
     ax.set(title="mean over weight layers", xlabel="training episode")
     bx.set(title="per layer, mean over training", xlabel="layer")
-    bx.set_xticks(range(len(order)), order, rotation=30, fontsize=8)
+    bx.set_xticks(range(len(order)), order, rotation=30, ha="right", fontsize=SMALL)
     for a in (ax, bx):
         a.set_ylabel("active neurons (%)")
-    ax.legend(fontsize=8)
     title = "Active neurons in back-propagation (2×10)"
     return _finish(fig, title, [curve, per_layer])
 
@@ -264,17 +281,16 @@ def fig_active_gradients_by_network(study: Study) -> Figure:
     update M-WGM lets through), over weight layers; WOGM has 100 % always."""
     settings = [s for s in NETWORK_SETTINGS if not s.startswith("wogm")]
     la = study.layers[study.layers.setting.isin(settings)]
-    la = la[la.layer.str.endswith(".weight")]
+    la = la[la.layer.astype(str).str.endswith(".weight")]
     fig, axes = _panels()
     bands = []
     cols = {"active_mask": "M = 1", "mean_momentum": "M_ζ"}
     for ax, (col, what) in zip(axes, cols.items(), strict=True):
         band = iqm_band(la.assign(pct=100 * la[col]), "episode", "pct", bin=BIN)
         plot_band(ax, band, label_order=settings)
-        ax.set(title=f"mean of {what}", xlabel="training episode")
-        ax.set_ylabel("active weights (%, mean over weight layers)")
+        ax.set(title=f"mean of {what} over weight layers", xlabel="training episode")
+        ax.set_ylabel("active weights (%)")
         bands.append(band)
-    axes[0].legend(fontsize=8)
     title = "Active gradient percentage by network size"
     return _finish(fig, title, bands, "WOGM: 100 %")
 
@@ -308,8 +324,6 @@ def fig_convergence(study: Study) -> Figure:
     ax.set(title="over the last 100 training episodes", xlabel="training episode")
     ax.set_ylabel("success rate")
     bx.set(title="episode of convergence per seed", ylabel="training episode")
-    ax.legend(fontsize=8)
-    bx.legend(fontsize=8, loc="lower right")
     return _finish(fig, "Convergence speed (2×10)", [curve, bars])
 
 
@@ -360,7 +374,7 @@ def fig_spikes(
             point += eta_repeat
     d = pd.DataFrame(rows, columns=["setting", "seed", "offset", "ratio"])
     band = iqm_band(d, "offset", "ratio", bin=5)
-    fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
+    fig, ax = plt.subplots(figsize=(WIDTH, 3.6), layout="constrained")
     plot_band(ax, band, x="offset", label_order=methods)
     ax.axvline(0, c="k", ls=":", lw=0.8)
     ax.set(
@@ -368,7 +382,6 @@ def fig_spikes(
         ylabel="Σ|M∘u| (max) / median before",
         title="aligned at the recomputations",
     )
-    ax.legend(fontsize=8)
     note = "5-episode bins; WOGM: the same episodes, no mask"
     return _finish(fig, "Gradient spikes at mask recomputations (2×10)", [band], note)
 

@@ -28,21 +28,20 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from scipy.stats import bootstrap, trim_mean
 
-from gmrl_lite.plots import METHOD_COLORS
+from gmrl_lite.plots import (
+    METHOD_COLORS,
+    SMALL,
+    WIDTH,
+    label,
+    legend_below,
+    no_data,
+    panel_grid,
+)
 from gmrl_lite.stats import bootstrap_ci, iqm
 from gmrl_lite.sweep import load
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "data" / "sweeps"
-CURVE_LABELS = {
-    "success": "share of successful training episodes",
-    "reward": "reward per training episode",
-    "steps": "steps per training episode",
-    "lam": "λ",
-    "update_abs_sum": "Σ|M∘u| per update (mean over the bin)",
-    "update_abs_max": "Σ|M∘u| per update (max over the bin)",
-    "avg_return": "training return (moving average of 100 episodes)",
-}
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -113,9 +112,12 @@ class Grid:
         keys = set(self.runs(**where).key)
         c = self.curves[self.curves.key.isin(keys)]
         x = "episode_bin" if "episode_bin" in c else "global_step"
+        if not len(c) or y not in c:
+            return pd.DataFrame({x: [], "iqm": [], "low": [], "high": []})
         a = c.pivot_table(index="key", columns=x, values=y, aggfunc="mean")
-        a = a.dropna(axis=1).to_numpy(float), a.dropna(axis=1).columns
-        values, at = a
+        values, at = a.dropna(axis=1).to_numpy(float), a.dropna(axis=1).columns
+        if not values.size:
+            return pd.DataFrame({x: [], "iqm": [], "low": [], "high": []})
         point = trim_mean(values, 0.25, axis=0)
         low = high = point
         if len(values) >= 2:  # all bins at once: resample seeds (rows)
@@ -172,7 +174,8 @@ def plot_band(
 ) -> None:
     """An IQM line with its shaded confidence band."""
     x = band.columns[0]
-    ax.plot(band[x], band.iqm, label=label, color=color)
+    marker = "o" if len(band) == 1 else None
+    ax.plot(band[x], band.iqm, label=label, color=color, marker=marker)
     ax.fill_between(band[x], band.low, band.high, color=color, alpha=0.2, linewidth=0)
 
 
@@ -185,42 +188,65 @@ def plot_points(
     title: str = "",
     logy: Sequence[str] = ("update_abs_sum", "update_abs_max"),
 ) -> Figure:
-    """One panel per curve `ys`, one IQM band per grid point."""
-    fig, axes = plt.subplots(1, len(ys), figsize=(5.2 * len(ys), 3.4), squeeze=False)
+    """One panel per curve `ys` (titled by `LABELS`), one IQM band per grid
+    point, one legend under the panels; a point without curves says so."""
+    fig, axes = panel_grid(len(ys), height=3.0)
     labels = labels or [", ".join(f"{k}={v}" for k, v in p.items()) for p in points]
     n = 0
-    for point, label in zip(points, labels, strict=True):
+    for point, name in zip(points, labels, strict=True):
         n = max(n, len(grid.runs(**point)))
         color = METHOD_COLORS.get(point.get("method")) if len(points) <= 5 else None
         if sum(p.get("method") == point.get("method") for p in points) > 1:
             color = None
-        for ax, y in zip(axes[0], ys, strict=True):
-            plot_band(ax, grid.band(y, **point), label, color)
+        for ax, y in zip(axes, ys, strict=True):
+            band = grid.band(y, **point)
+            if len(band):
+                plot_band(ax, band, name, color)
     xlabel = "training episode" if "episode_bin" in grid.curves else "environment step"
-    for ax, y in zip(axes[0], ys, strict=True):
-        ax.set(xlabel=xlabel, ylabel=CURVE_LABELS.get(y, y))
-        if y in logy:
+    for ax, y in zip(axes, ys, strict=True):
+        ax.set_xlabel(xlabel)
+        ax.set_title(label(y), fontsize=10)
+        ax.grid(alpha=0.3)
+        if not ax.lines:
+            no_data(ax, "no curves at these grid points")
+        elif y in logy:
             ax.set_yscale("log")
         if y == "success":
             ax.set_ylim(-0.02, 1.02)
-    axes[0][0].legend(fontsize=8)
+    legend_below(fig, axes)
     fig.suptitle(f"{title}  (IQM over {n} seeds, 95 % bootstrap band)".strip())
-    fig.tight_layout()
     return fig
 
 
+def _tick(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, float | int | np.number) else str(v)
+
+
 def plot_table(
-    table: pd.DataFrame, *, title: str = "", fmt: str = ".0f", cmap: str = "viridis_r"
+    table: pd.DataFrame,
+    *,
+    title: str = "",
+    fmt: str = ".0f",
+    cmap: str = "viridis_r",
+    bar_label: str = "",
 ) -> Figure:
-    """A heatmap of `Grid.table` with the values written in the cells."""
+    """A heatmap of `Grid.table` with the values written in the cells, its
+    axes named by `LABELS` (λ, ζ, …), at most `WIDTH` wide; `bar_label`
+    names the colour bar.  An empty table says "no data"."""
+    rows, cols = table.shape
     fig, ax = plt.subplots(
-        figsize=(1.3 * len(table.columns) + 2, 0.55 * len(table) + 1.6)
+        figsize=(min(WIDTH, 1.0 * cols + 2.6), 0.5 * rows + 1.7),
+        layout="constrained",
     )
+    ax.set(xlabel=label(table.columns.name), ylabel=label(table.index.name))
+    ax.set_title(title, fontsize=10)
     a = table.to_numpy(float)
+    if not a.size or not np.isfinite(a).any():
+        no_data(ax)
+        return fig
     image = ax.imshow(a, cmap=cmap, aspect="auto")
-    ax.set_xticks(range(a.shape[1]), [f"{v:g}" for v in table.columns])
-    ax.set_yticks(range(a.shape[0]), [f"{v:g}" for v in table.index])
-    ax.set(xlabel=table.columns.name, ylabel=table.index.name, title=title)
+    ax.set_xticks(range(cols), [_tick(v) for v in table.columns])
+    ax.set_yticks(range(rows), [_tick(v) for v in table.index])
     for i, j in np.ndindex(a.shape):
         if np.isfinite(a[i, j]):
             r, g, b, _ = image.cmap(image.norm(a[i, j]))
@@ -231,11 +257,11 @@ def plot_table(
                 format(a[i, j], fmt),
                 ha="center",
                 va="center",
-                fontsize=8,
+                fontsize=10,
                 color=color,
             )
-    fig.colorbar(image, ax=ax)
-    fig.tight_layout()
+    bar = fig.colorbar(image, ax=ax)
+    bar.set_label(bar_label, fontsize=SMALL)
     return fig
 
 
@@ -268,8 +294,9 @@ def plot_sensitivity(
 ) -> Figure:
     """`metric` against `x`, one line per value of `by` (IQM over seeds with
     95 % bootstrap error bars); `baseline` a point drawn as a horizontal band."""
+    own = ax is None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6, 3.6))
+        fig, ax = plt.subplots(figsize=(WIDTH * 0.75, 3.6), layout="constrained")
     else:
         fig = ax.figure
     for value in grid.values(by, **where):
@@ -284,13 +311,18 @@ def plot_sensitivity(
             xs, mid, low, high = map(np.asarray, zip(*rows, strict=True))
             err = [mid - low, high - mid]
             ax.errorbar(
-                xs, mid, yerr=err, marker="o", capsize=3, label=f"{by}={value:g}"
+                xs, mid, yerr=err, marker="o", capsize=3, label=f"{label(by)}={value:g}"
             )
     if baseline is not None:
         m = grid.metric(metric, fill, **baseline)
         ax.axhline(m["iqm"], color="k", ls=":", label="wogm")
         ax.axhspan(m["low"], m["high"], color="k", alpha=0.1, lw=0)
-    ax.set(xlabel=x, ylabel=metric)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.set(xlabel=label(x), ylabel=label(metric))
+    ax.grid(alpha=0.3)
+    if not ax.lines and not ax.containers:
+        no_data(ax)
+    elif own:
+        legend_below(fig)
+    else:
+        ax.legend(fontsize=SMALL)
     return fig

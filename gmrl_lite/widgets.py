@@ -48,8 +48,9 @@ def zeta_slider(value: float = 0.99, **kwargs: Any) -> widgets.FloatSlider:
     )
 
 
-def figure_png(fig: Figure, dpi: int = 80) -> bytes:
-    """The figure as PNG bytes."""
+def figure_png(fig: Figure, dpi: int = 100) -> bytes:
+    """The figure as PNG bytes, at the inline backend's 100 dpi by default (so
+    a widget's figure reads like a plain one)."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=dpi)
     return buffer.getvalue()
@@ -100,7 +101,7 @@ class SliderExplorer(widgets.VBox):
         sliders: Mapping[str, widgets.ValueWidget],
         *,
         cache_size: int = 256,
-        dpi: int = 80,
+        dpi: int = 100,
     ) -> None:
         self.render = render
         self.sliders = dict(sliders)
@@ -206,7 +207,7 @@ def live_button(
     total: int,
     *,
     description: str = "train live",
-    dpi: int = 80,
+    dpi: int = 100,
 ) -> widgets.VBox:
     """A button that calls ``run(advance)`` with a tqdm progress bar of
     `total` steps (``advance(n)`` moves it by n; pass it to the trainer's

@@ -23,6 +23,7 @@ from gmrl_lite.figures import (
     load_study,
     plot_band,
 )
+from gmrl_lite.plots import layout_problems
 from gmrl_lite.stats import iqm
 
 EXPECTED = {
@@ -146,13 +147,10 @@ def test_each_paper_figure_draws_every_setting(study, name):
         assert len(axes) >= 2 and all(ax.get_title() for ax in axes)
         assert all(ax.get_xlabel() or ax.get_xticklabels() for ax in axes)
         assert all(ax.get_ylabel() for ax in axes)
-        labels = {
-            t.get_text()
-            for ax in axes
-            if ax.get_legend()
-            for t in ax.get_legend().get_texts()
-        }
+        (legend,) = fig.legends  # one legend, under the panels
+        labels = {t.get_text() for t in legend.get_texts()}
         assert set(EXPECTED[name]) <= labels
+        assert layout_problems(fig) == []  # readable at JupyterLab's width
         lines = {line.get_label() for ax in axes for line in ax.get_lines()}
         assert set(EXPECTED[name]) <= lines
     finally:

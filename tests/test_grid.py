@@ -102,7 +102,7 @@ def test_plots_and_sliders(folder):
         ("success",),
         labels=["a", "b"],
     )
-    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["a", "b"]
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["a", "b"]
     slider = grid_slider("λ", [0.25, 0.5, 1.0], 0.5)
     assert slider.description == "λ" and slider.value == 0.5
     assert [label for label, _ in slider.options] == ["0.25", "0.5", "1"]
