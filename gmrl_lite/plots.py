@@ -149,11 +149,6 @@ def no_data(ax: Axes, text: str = "no data") -> None:
     )
 
 
-def has_data(ax: Axes) -> bool:
-    """Whether `ax` shows any line, band, bar or image."""
-    return bool(ax.lines or ax.collections or ax.patches or ax.images)
-
-
 def legend_below(
     fig: Figure, axes: Sequence[Axes] | None = None, *, ncols: int | None = None
 ) -> Legend | None:
@@ -232,7 +227,15 @@ def layout_problems(
 
     if not hasattr(fig.canvas, "get_renderer"):
         FigureCanvasAgg(fig)
+    dpi = fig.dpi
     fig.set_dpi(DPI)
+    try:
+        return _problems(fig, width, min_font)
+    finally:
+        fig.set_dpi(dpi)
+
+
+def _problems(fig: Figure, width: float, min_font: float) -> list[str]:
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     shown = (fig.get_tightbbox(renderer).width + 0.2) * DPI  # inches + padding
@@ -777,7 +780,7 @@ def plot_percent_change(
                 )
     low, high = min([0.0, *found]), max([0.0, *found])
     span = max(high - low, 1.0)
-    margin = 0.6 * span  # room for the values written at the bars' ends
+    margin = 0.8 * span  # room for the values written at the bars' ends
     ax.set_xlim(
         low - (margin if low < 0 else 0.05 * span),
         high + (margin if high > 0 else 0.05 * span),

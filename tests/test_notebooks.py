@@ -102,6 +102,30 @@ def shown_clutter(executed: dict) -> list[str]:
     return found
 
 
+OUTPUT_WIDTH = 900
+"""JupyterLab's output area at its default width, in px: a wider image is
+shrunk to it, and its text with it (gmrl_lite.plots.WIDTH)."""
+
+
+def png_width(b64: str) -> int:
+    """The width of a base64 PNG, from its IHDR chunk."""
+    import base64
+    import struct
+
+    return struct.unpack(">I", base64.b64decode(b64[:32])[16:20])[0]
+
+
+def too_wide(executed: dict) -> list[str]:
+    """The figures a student would see shrunk (wider than the output area)."""
+    found = []
+    for i, cell in enumerate(executed["cells"]):
+        for out in cell.get("outputs", []):
+            png = out.get("data", {}).get("image/png")
+            if png and png_width("".join(png)) > OUTPUT_WIDTH:
+                found.append(f"cell {i}: {png_width(''.join(png))} px wide")
+    return found
+
+
 @pytest.mark.notebook
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs_and_records(nb: Path, tmp_path: Path):
@@ -112,6 +136,8 @@ def test_notebook_runs_and_records(nb: Path, tmp_path: Path):
     module.check(records)
     clutter = shown_clutter(executed)
     assert not clutter, f"{nb.name} shows the student: {clutter}"
+    wide = too_wide(executed)
+    assert not wide, f"{nb.name} shows figures shrunk to {OUTPUT_WIDTH} px: {wide}"
 
 
 @pytest.mark.notebook
