@@ -503,3 +503,16 @@ def test_plot_sensitivity_names_its_axes_and_lines(toy_grid):
     ax = fig.axes[0]
     assert ax.get_xlabel() == "λ"
     assert {t.get_text() for t in fig.legends[0].get_texts()} == {"ζ=0.9", "wogm"}
+
+
+@pytest.mark.parametrize("rows", [0, 1])
+def test_the_summaries_behind_the_figures_take_no_or_one_row(toy_grid, rows):
+    from gmrl_lite.stats import iqm_band
+
+    df = pd.DataFrame({"setting": ["a"] * rows, "x": [1] * rows, "seed": [0] * rows})
+    band = iqm_band(df.assign(y=[2.0] * rows), "x", "y", bin=10)
+    assert list(band.columns) == ["setting", "x", "iqm", "low", "high", "n"]
+    assert len(band) == rows and (band.iqm == 2.0).all() and (band.n == 1).all()
+    toy_grid.results["late"] = [0.0, np.nan, np.nan] if rows else np.nan
+    m = toy_grid.metric("late", method="wogm")  # a run with no value: n = 0
+    assert m["n"] == rows and (m["iqm"] == 0 if rows else np.isnan(m["iqm"]))
