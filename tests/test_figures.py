@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
+from figure_checks import layout_problems
 from matplotlib.figure import Figure
 
 from gmrl_lite import figures
@@ -23,7 +24,6 @@ from gmrl_lite.figures import (
     load_study,
     plot_band,
 )
-from gmrl_lite.plots import layout_problems
 from gmrl_lite.stats import iqm
 
 EXPECTED = {

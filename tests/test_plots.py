@@ -18,12 +18,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
+from figure_checks import layout_problems
 from matplotlib.figure import Figure
 
 from gmrl_lite import figures, grid, plots
 from gmrl_lite.cell_study import METHODS, setting
 from gmrl_lite.figures import NETWORK_SETTINGS, PAPER_FIGURES, Study
-from gmrl_lite.plots import LABELS, WIDTH, label, layout_problems
+from gmrl_lite.plots import LABELS, WIDTH, label
 
 
 @pytest.fixture(autouse=True)
