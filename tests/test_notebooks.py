@@ -142,6 +142,20 @@ def test_notebook_runs_and_records(nb: Path, tmp_path: Path):
 
 @pytest.mark.notebook
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_runs_at_its_minimal_budget(nb: Path, tmp_path: Path):
+    """Any valid parameters run: one episode, one step, one seed (the check
+    module's MINIMAL) gives figures that say 'no data', not an exception."""
+    module = _check_module(nb)
+    minimal = getattr(module, "MINIMAL", None)
+    if minimal is None:
+        pytest.skip(f"{nb.name} has no budget to shrink")
+    executed = _execute(nb, tmp_path / nb.name, {**module.PARAMETERS, **minimal})
+    assert read_records(executed), f"{nb.name} at {minimal} recorded nothing"
+    assert not shown_clutter(executed)
+
+
+@pytest.mark.notebook
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_rejects_bad_parameter(nb: Path, tmp_path: Path):
     import papermill
 

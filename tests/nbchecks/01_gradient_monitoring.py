@@ -3,6 +3,13 @@
 import math
 
 PARAMETERS = {"STEPS": 160, "SNAPSHOT_STEPS": 50, "WIDGET_STEPS": 32, "SEED": 0}
+MINIMAL = {
+    "ETA_START": 0,
+    "ETA_REPEAT": 1,
+    "STEPS": 32,
+    "SNAPSHOT_STEPS": 1,
+    "WIDGET_STEPS": 16,
+}  # fmt: skip  (the smallest valid budget)
 BAD_PARAMETERS = {"LAM": -1.0}
 BAD_MESSAGE = "parameter LAM must be in [0.0, 2.0]"
 

@@ -1,6 +1,10 @@
 """Checks for notebooks/02_robot_cell.ipynb."""
 
 PARAMETERS = {"EPISODES": 40, "ANIMATION_STEPS": 4, "SEED": 0}
+MINIMAL = {
+    "EPISODES": 1,
+    "ANIMATION_STEPS": 1,
+}  # the smallest budget: it must still run
 BAD_PARAMETERS = {"EPISODES": 0}
 BAD_MESSAGE = "parameter EPISODES must be in"
 

@@ -1,6 +1,11 @@
 """Checks for notebooks/03_a2c_without_gm.ipynb."""
 
 PARAMETERS = {"EPISODES": 40, "TEST_EPISODES": 8, "NUM_ENVS": 4, "SEED": 0}
+MINIMAL = {
+    "EPISODES": 1,
+    "TEST_EPISODES": 1,
+    "NUM_ENVS": 1,
+}  # the smallest budget: it must still run
 BAD_PARAMETERS = {"EPISODES": 0}
 BAD_MESSAGE = "parameter EPISODES must be in"
 

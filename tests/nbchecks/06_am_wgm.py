@@ -13,6 +13,15 @@ PARAMETERS = {
     "LIVE_EPISODES": 4,
     "LIVE_SEEDS": 2,
 }
+MINIMAL = {
+    "EPISODES": 1,
+    "TEST_EPISODES": 1,
+    "NUM_ENVS": 1,
+    "ETA_START": 0,
+    "ETA_REPEAT": 1,
+    "LIVE_EPISODES": 1,
+    "LIVE_SEEDS": 1,
+}  # the smallest budget: it must still run
 BAD_PARAMETERS = {"ALPHA": -0.1}
 BAD_MESSAGE = "parameter ALPHA must be in"
 

@@ -9,6 +9,13 @@ PARAMETERS = {
     "LIVE_EPISODES": 4,
     "LIVE_SEEDS": 2,
 }
+MINIMAL = {
+    "EPISODES": 1,
+    "TEST_EPISODES": 1,
+    "NUM_ENVS": 1,
+    "LIVE_EPISODES": 1,
+    "LIVE_SEEDS": 1,
+}  # the smallest budget: it must still run
 BAD_PARAMETERS = {"LAM": -1}
 BAD_MESSAGE = "parameter LAM must be in"
 

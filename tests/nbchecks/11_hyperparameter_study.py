@@ -1,6 +1,10 @@
 """Checks for notebooks/11_hyperparameter_study.ipynb."""
 
 PARAMETERS = {"LIVE_EPISODES": 6, "LIVE_SEEDS": 1, "WORKERS": 1}
+MINIMAL = {
+    "LIVE_EPISODES": 1,
+    "LIVE_SEEDS": 1,
+}  # the smallest budget: it must still run
 BAD_PARAMETERS = {"WORKERS": 0}
 BAD_MESSAGE = "parameter WORKERS must be in"
 
