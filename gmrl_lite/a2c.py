@@ -58,7 +58,7 @@ from gmrl_lite.config import (
 )
 from gmrl_lite.envs.cell_rules import N_ACTIONS, N_OBS
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
-from gmrl_lite.optim import METHODS, GMAdam
+from gmrl_lite.optim import GMAdam, GMConfig
 
 PAPER_LR = {"wogm": 1e-3, "f-wgm": 2e-3, "u-wgm": 2e-3, "m-wgm": 2e-3, "am-wgm": 2e-3}
 PAPER_ETA_START = {"f-wgm": "first_success", "u-wgm": "first_success", "am-wgm": 1500}
@@ -66,11 +66,10 @@ STREAMS = {"actions": 0, "starts": 1, "test": 2}  # a run's random streams: [see
 
 
 @dataclass
-class A2CConfig:
-    """One two-robot A2C run on the robot cell."""
+class A2CConfig(GMConfig):
+    """One two-robot A2C run on the robot cell (GM settings: GMConfig's, with
+    the paper's robot-cell schedule)."""
 
-    method: str = "wogm"
-    """gradient monitoring: wogm, f-wgm, u-wgm, m-wgm or am-wgm"""
     seed: int = 0
     """seeds the run's initialisation, actions and exploring starts"""
     block: tuple[int, ...] | None = None
@@ -93,22 +92,14 @@ class A2CConfig:
     """hidden sizes of the shared body, Sigmoid (the paper: 2×10; robustness study 3×20)"""
     head: tuple[int, ...] = (10, 10)
     """hidden sizes of the actor and of the critic head, ReLU (the paper: 2×10)"""
-    lam: float = 0.5
-    """λ, the learning factor of the mask threshold"""
     zeta: float = 0.999
-    """ζ, the masking momentum of M-WGM and AM-WGM"""
+    """ζ, the masking momentum of M-WGM and AM-WGM (the paper's robot cell: 0.999)"""
     alpha: float = 0.001
-    """α, AM-WGM's change of λ"""
+    """α, AM-WGM's change of λ (the paper's robot cell: 0.001)"""
     eta_start: int | str | None = None
     """first schedule point in episodes, or first_success; None: 1500 AM-WGM, first_success F-/U-WGM"""
     eta_repeat: int = 1000
     """episodes between schedule points"""
-    mask_init: float = 1.0
-    """initial value of the momentum matrix M_ζ"""
-    rule: str = "improvement"
-    """AM-WGM rule for λ: improvement (sign-safe) or paper (the pseudo-code)"""
-    placement: str = "update"
-    """what the mask multiplies: update (Adam's u, the paper) or grad"""
     reward_scale: float = 0.01
     """rewards are multiplied by this for learning (the records keep the cell's rewards)"""
     explore: float = 0.0
@@ -139,7 +130,6 @@ class A2CConfig:
                   "layer_stats_every")  # fmt: skip
         block = all(is_count(s) for s in self.block) and self.seed in self.block
         require(self, {
-            "method": (self.method in METHODS, f"one of {METHODS}"),
             **{k: (is_count(getattr(self, k), 1), "an integer >= 1") for k in counts},
             **{k: (is_count(getattr(self, k)), "an integer >= 0")
                for k in ("test_episodes", "seed")},
@@ -155,13 +145,12 @@ class A2CConfig:
             "value_coef": (self.value_coef >= 0, "a number >= 0"),
             "entropy_coef": (self.entropy_coef >= 0, "a number >= 0"),
         })  # fmt: skip
+        super().__post_init__()  # the GM settings: GMAdam's checks
 
     def optimizer_kwargs(self) -> dict[str, Any]:
         """GMAdam's arguments, with the paper's per-method defaults filled in."""
-        names = ("method", "lam", "zeta", "alpha", "eta_repeat", "mask_init", "rule",
-                 "placement")  # fmt: skip
         return {
-            **{k: getattr(self, k) for k in names},
+            **self.gm_kwargs(),
             "lr": self.lr if self.lr is not None else PAPER_LR[self.method],
             "eta_start": self.eta_start
             if self.eta_start is not None

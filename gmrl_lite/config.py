@@ -10,44 +10,60 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
+import csv
 import dataclasses
 import inspect
 import io
 import json
+import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
 import textwrap
 import time
 import typing
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 
 def field_docs(cls: type) -> dict[str, str]:
-    """The docstring written under each field of dataclass `cls`."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-    body = tree.body[0].body
+    """The docstring written under each field of dataclass `cls` (and of the
+    dataclasses it inherits from; a redeclared field's own docstring wins)."""
     docs = {}
-    for node, nxt in zip(body, body[1:], strict=False):
-        if (
-            isinstance(node, ast.AnnAssign)
-            and isinstance(node.target, ast.Name)
-            and isinstance(nxt, ast.Expr)
-            and isinstance(nxt.value, ast.Constant)
-            and isinstance(nxt.value.value, str)
-        ):
-            docs[node.target.id] = " ".join(nxt.value.value.split())
+    for klass in reversed(cls.__mro__):
+        if not dataclasses.is_dataclass(klass):
+            continue
+        body = ast.parse(textwrap.dedent(inspect.getsource(klass))).body[0].body
+        for node, nxt in zip(body, body[1:], strict=False):
+            if (
+                isinstance(node, ast.AnnAssign)
+                and isinstance(node.target, ast.Name)
+                and isinstance(nxt, ast.Expr)
+                and isinstance(nxt.value, ast.Constant)
+                and isinstance(nxt.value.value, str)
+            ):
+                docs[node.target.id] = " ".join(nxt.value.value.split())
     return docs
+
+
+_BOOLS = {"true": True, "yes": True, "on": True, "1": True,
+          "false": False, "no": False, "off": False, "0": False}  # fmt: skip
+
+
+def _parse_bool(text: str) -> bool:
+    if text.lower() not in _BOOLS:
+        raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+    return _BOOLS[text.lower()]
 
 
 def _parser_for(annotation: Any) -> Any:
     """A string → value converter for a field annotation."""
     if annotation is bool:
-        return lambda s: {"true": True, "false": False, "1": True, "0": False}[
-            s.lower()
-        ]
+        return _parse_bool
     if annotation in (int, float, str):
         return annotation
     args = typing.get_args(annotation)
@@ -73,9 +89,14 @@ def _parser_for(annotation: Any) -> Any:
 
 
 def add_arguments(
-    parser: argparse.ArgumentParser, cls: type, skip: tuple[str, ...] = ()
+    parser: argparse.ArgumentParser,
+    cls: type,
+    skip: tuple[str, ...] = (),
+    unset: bool = False,
 ) -> None:
-    """One `--name` option per field of dataclass `cls` (default: the field's)."""
+    """One `--name` option per field of dataclass `cls` (default: the field's;
+    with `unset`, none: an option not given is absent from the namespace, for
+    configs whose other values come from elsewhere, such as a preset)."""
     docs = field_docs(cls)
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
@@ -88,7 +109,7 @@ def add_arguments(
             f"--{f.name.replace('_', '-')}",
             dest=f.name,
             type=_parser_for(hints[f.name]),
-            default=default,
+            default=argparse.SUPPRESS if unset else default,
             metavar=f.name.upper(),
             help=f"{docs.get(f.name, '')} (default: {default})",
         )
@@ -121,6 +142,17 @@ def write_atomic(path: Path, data: bytes | str) -> None:
 def write_json(path: Path, obj: Any) -> None:
     """Atomically write `obj` as indented JSON."""
     write_atomic(path, json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+
+
+def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
+    """Atomically write dicts as CSV rows (columns: every key, first seen
+    first; a missing value is an empty cell) with the standard library only."""
+    keys = list(dict.fromkeys(k for row in rows for k in row))
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=keys)
+    writer.writeheader()
+    writer.writerows(rows)
+    write_atomic(path, text.getvalue())
 
 
 def write_table(path: Path, df: Any) -> None:
@@ -199,6 +231,25 @@ def require(config: Any, rules: dict[str, tuple[bool, str]]) -> None:
 def is_count(value: Any, low: int = 0) -> bool:
     """Whether `value` is an int (not a bool) >= `low`."""
     return isinstance(value, int) and not isinstance(value, bool) and value >= low
+
+
+def is_number(value: Any, low: float = -math.inf, high: float = math.inf) -> bool:
+    """Whether `value` is a finite int or float (not a bool) in [low, high]."""
+    real = isinstance(value, int | float) and not isinstance(value, bool)
+    return real and math.isfinite(value) and low <= value <= high
+
+
+@contextlib.contextmanager
+def new_folder(out: Path) -> Iterator[Path]:
+    """A folder built as `<out>.partial` and renamed to `out` (replacing it)
+    once the block completes, so that `out` is never half-written."""
+    out = Path(out)
+    partial = out.with_name(out.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    yield partial
+    shutil.rmtree(out, ignore_errors=True)
+    os.replace(partial, out)
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:

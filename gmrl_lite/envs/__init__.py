@@ -7,6 +7,7 @@
                         vectorization_mode="vector_entry_point")
 
 both work; `make_robot_cell_vec` is the short form of the second.
+`check_env_id` checks any Gymnasium id (ale-py's ALE/ ids too).
 """
 
 from __future__ import annotations
@@ -44,11 +45,32 @@ def make_robot_cell_vec(
     return envs
 
 
+def check_env_id(env_id: str, examples: tuple[str, ...] = ()) -> None:
+    """ValueError unless `env_id` is a registered Gymnasium id; ALE/ ids are
+    registered first, through ale-py (an error says how to install it)."""
+    try:
+        import ale_py
+
+        gym.register_envs(ale_py)
+    except ImportError:
+        if env_id.startswith("ALE/"):
+            raise ValueError(
+                f"env_id {env_id!r} needs ale-py: pip install ale-py "
+                "(pinned in environment.txt)"
+            ) from None
+    if env_id not in gym.registry:
+        such = f" such as one of {list(examples)}" if examples else ""
+        raise ValueError(
+            f"env_id must be a registered Gymnasium id{such}, got {env_id!r}"
+        )
+
+
 __all__ = [
     "ENV_ID",
     "LOCKED_OCCUPANCIES",
     "MOVES",
     "RobotCellEnv",
     "RobotCellVectorEnv",
+    "check_env_id",
     "make_robot_cell_vec",
 ]
