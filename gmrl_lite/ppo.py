@@ -39,7 +39,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.wrappers import vector as wrappers
 from gymnasium.wrappers.utils import RunningMeanStd
 from torch import nn
-from torch.distributions import Categorical, Normal
+from torch.distributions import Categorical, Distribution, Independent, Normal
+from torch.nn import functional as F
 
 from gmrl_lite import config
 from gmrl_lite.envs import check_env_id
@@ -150,7 +151,7 @@ class Config(GMConfig):
         unit = ("gamma", "gae_lambda", "repeat_action_probability")
         config.require(self, {
             "preset": (self.preset in presets, f"one of {presets}"),
-            "global_clip": (self.global_clip in ("auto", "on", "off"), "auto, on or off"),
+            "global_clip": (self.global_clip in ("auto", "on", "off"), "one of [auto, on, off]"),
             **{k: (config.is_count(v[k], lo), f"an integer >= {lo}") for k, lo in counts.items()},
             **{k: (config.is_number(v[k], 0, 1), "a number in [0, 1]") for k in unit},
             **{k: (config.is_number(v[k], 0) and v[k] > 0, "a finite number > 0") for k in positive},
@@ -232,6 +233,16 @@ def make_config(**overrides: Any) -> Config:
                      "preset": preset})  # fmt: skip
 
 
+class RMS(RunningMeanStd):
+    """Gymnasium's float64 running mean and variance, without np.mean and
+    np.var for a single row (a single env): the same numbers, faster."""
+
+    def update(self, x: np.ndarray) -> None:
+        if len(x) == 1:
+            return self.update_from_moments(x[0], 0.0, 1)
+        return super().update(x)
+
+
 # -- environments ---------------------------------------------------------------------
 def make_env_kwargs(cfg: Config, **kwargs: Any) -> dict[str, Any]:
     """gym.make's arguments for the run's env (Atari: RAM, the ALE settings)."""
@@ -262,7 +273,9 @@ def make_envs(cfg: Config, num_envs: int, obs_rms: RunningMeanStd | None = None,
             f"{cfg.env_id}: the vector env must autoreset on the next step"
         )
     if isinstance(envs.single_action_space, gym.spaces.Box) and cfg.clip_actions:
-        envs = wrappers.ClipAction(envs)
+        low, high = envs.single_action_space.low, envs.single_action_space.high
+        envs = wrappers.TransformAction(envs, lambda a: np.clip(a, low, high),
+                                        single_action_space=gym.spaces.Box(-np.inf, np.inf, low.shape))  # fmt: skip
     space, scale = envs.single_observation_space, np.float32(cfg.obs_scale)
     if space.dtype != np.float32 or scale != 1:
         box = gym.spaces.Box(-np.inf, np.inf, space.shape)
@@ -272,22 +285,30 @@ def make_envs(cfg: Config, num_envs: int, obs_rms: RunningMeanStd | None = None,
     if cfg.norm_obs:
         envs = wrappers.NormalizeObservation(envs)
         envs.update_running_mean = obs_rms is None
-        envs.obs_rms = obs_rms = obs_rms or RunningMeanStd(shape=space.shape)  # float64
+        envs.obs_rms = obs_rms = obs_rms or RMS(shape=space.shape)
         c = cfg.clip_obs
         envs = wrappers.TransformObservation(envs, lambda o: np.clip(o, -c, c))
     return envs, obs_rms
 
 
 # -- network --------------------------------------------------------------------------
-def _mlp(sizes: list[int], head_gain: float, ortho: bool) -> nn.Sequential:
-    """Linear layers with tanh between, all made first, then initialised."""
-    mods: list[nn.Module] = []
-    for a, b in zip(sizes, sizes[1:], strict=False):
-        mods += [nn.Linear(a, b), nn.Tanh()]
-    for m in mods[:-1:2] if ortho else []:  # the Linear layers, the head last
-        nn.init.orthogonal_(m.weight, head_gain if m is mods[-2] else math.sqrt(2))
-        nn.init.zeros_(m.bias)
-    return nn.Sequential(*mods[:-1])
+class MLP(nn.Sequential):
+    """Linear layers with tanh between (all made, then initialised: the RNG
+    order of the results so far), run in one call instead of one per layer."""
+
+    def __init__(self, sizes: list[int], head_gain: float, ortho: bool) -> None:
+        mods = [m for a, b in zip(sizes, sizes[1:], strict=False) for m in (nn.Linear(a, b), nn.Tanh())]  # fmt: skip
+        super().__init__(*mods[:-1])
+        self.linears = mods[:-1:2]
+        for m in self.linears if ortho else []:
+            gain = head_gain if m is self.linears[-1] else math.sqrt(2)
+            nn.init.orthogonal_(m.weight, gain)
+            nn.init.zeros_(m.bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        for m in self.linears[:-1]:
+            x = torch.tanh(F.linear(x, m.weight, m.bias))
+        return F.linear(x, self.linears[-1].weight, self.linears[-1].bias)
 
 
 class Agent(nn.Module):
@@ -297,30 +318,30 @@ class Agent(nn.Module):
                  layers: int = 2, ortho_init: bool = True, log_std_init: float = 0.0) -> None:  # fmt: skip
         super().__init__()
         self.continuous, body = continuous, [obs_dim] + [hidden] * layers
-        self.critic = _mlp([*body, 1], 1.0, ortho_init)
-        self.actor = _mlp([*body, act_dim], 0.01, ortho_init)
+        self.critic = MLP([*body, 1], 1.0, ortho_init)
+        self.actor = MLP([*body, act_dim], 0.01, ortho_init)
         if continuous:
             self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
 
     def get_value(self, x: torch.Tensor) -> torch.Tensor:
         return self.critic(x).squeeze(-1)
 
+    def get_dist(self, x: torch.Tensor) -> Distribution:
+        """The policy at observations `x`: Categorical, or a diagonal Gaussian."""
+        if not self.continuous:
+            return Categorical(logits=self.actor(x), validate_args=False)
+        normal = Normal(self.actor(x), self.log_std.exp(), validate_args=False)
+        return Independent(normal, 1, validate_args=False)
+
     def get_action_and_value(
         self, x: torch.Tensor, action: torch.Tensor | None = None, greedy: bool = False
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """(action, its log-probability, entropy, value); without `action`, a
         sampled one (greedy: the most probable)."""
-        out = self.actor(x)
-        if self.continuous:
-            dist = Normal(out, self.log_std.exp(), validate_args=False)
-        else:
-            dist = Categorical(logits=out, validate_args=False)
+        dist = self.get_dist(x)
         if action is None:
             action = dist.mode if greedy else dist.sample()
-        logp, entropy = dist.log_prob(action), dist.entropy()
-        if self.continuous:
-            logp, entropy = logp.sum(-1), entropy.sum(-1)
-        return action, logp, entropy, self.get_value(x)
+        return action, dist.log_prob(action), dist.entropy(), self.get_value(x)
 
 
 def make_agent(cfg: Config, envs: VectorEnv) -> Agent:
@@ -371,14 +392,14 @@ class Trainer:
 
     def train(self) -> dict[str, Any]:
         cfg, envs, agent, opt = self.cfg, self.envs, self.agent, self.optimizer
-        T, N, mb = cfg.num_steps, cfg.num_envs, cfg.minibatch_size
+        T, N, params = cfg.num_steps, cfg.num_envs, list(agent.parameters())
         obs = torch.zeros((T, N, *envs.single_observation_space.shape))
         actions = torch.zeros((T, N, *envs.single_action_space.shape))
         logps, values = torch.zeros((T, N)), torch.zeros((T, N))
         rew, term, done, valid = (np.zeros((T, N), np.float32) for _ in range(4))
         next_obs = torch.from_numpy(envs.reset(seed=cfg.seed)[0])
         next_valid, ep_ret, ep_len = np.ones(N, bool), np.zeros(N), np.zeros(N, int)
-        ret, ret_rms, window = np.zeros(N), RunningMeanStd(shape=()), deque(maxlen=100)
+        ret, ret_rms, window = np.zeros(N), RMS(shape=()), deque(maxlen=100)
         best, step, start, next_eval = -math.inf, 0, time.perf_counter(), cfg.eval_every
         for iteration in range(1, cfg.num_iterations + 1):
             frac = 1.0 - (iteration - 1) / cfg.num_iterations
@@ -390,8 +411,12 @@ class Trainer:
             for t in range(T):  # -- rollout
                 obs[t], valid[t] = next_obs, next_valid
                 with torch.inference_mode():
-                    action, logp, _, value = agent.get_action_and_value(next_obs)
-                actions[t], logps[t], values[t] = action, logp, value
+                    dist, values[t] = (
+                        agent.get_dist(next_obs),
+                        agent.get_value(next_obs),
+                    )
+                    actions[t] = action = dist.sample()
+                    logps[t] = dist.log_prob(action)
                 o, r, te, tr, _ = envs.step(action.numpy())
                 d, r = te | tr, np.asarray(r, np.float64)
                 raw_reward += float(r[next_valid].sum())
@@ -416,32 +441,36 @@ class Trainer:
             adv, returns = compute_gae(rew, values.numpy(), next_value, term, done, valid, cfg.gamma, lam)  # fmt: skip
             self.last_rollout = dict(valid=valid, done=done, adv=adv, ret=returns)
             idx = np.flatnonzero(valid.reshape(-1))
-            b_obs, b_act, b_logp, b_val = (x.flatten(0, 1)[idx] for x in (obs, actions, logps, values))  # fmt: skip
-            b_adv, b_ret = (
-                torch.from_numpy(x.reshape(-1)[idx]) for x in (adv, returns)
-            )
+            batch = [x.flatten(0, 1)[idx] for x in (obs, actions, logps, values)]
+            batch += [torch.from_numpy(x.reshape(-1)[idx]) for x in (adv, returns)]
             clipfracs, grad_norm, updates = torch.zeros(()), torch.zeros(()), 0
             for _epoch in range(cfg.update_epochs):  # -- update
                 perm, kl_sum, kl_n = torch.randperm(len(idx)), torch.zeros(()), 0
-                for j in perm.split(mb):
-                    _, logp, entropy, value = agent.get_action_and_value(b_obs[j], b_act[j])  # fmt: skip
-                    log_ratio = logp - b_logp[j]
-                    ratio, adv_j = log_ratio.exp(), b_adv[j]
-                    if cfg.norm_adv and len(j) > 1:
+                minibatches = [x[perm].split(cfg.minibatch_size) for x in batch]
+                for b_obs, b_act, b_logp, b_val, adv_j, b_ret in zip(*minibatches, strict=True):  # fmt: skip
+                    dist, value = agent.get_dist(b_obs), agent.get_value(b_obs)
+                    log_ratio = dist.log_prob(b_act) - b_logp
+                    ratio = log_ratio.exp()
+                    if cfg.norm_adv and len(adv_j) > 1:
                         adv_j = (adv_j - adv_j.mean()) / (adv_j.std() + 1e-8)
                     pg_loss = -adv_j * ratio
                     if cfg.clip_surrogate:
                         pg_loss = torch.max(pg_loss, -adv_j * ratio.clamp(1 - clip, 1 + clip))  # fmt: skip
-                    v_loss = (value - b_ret[j]).square()
+                    v_loss = (value - b_ret).square()
                     if cfg.clip_vloss:
-                        v_clipped = b_val[j] + (value - b_val[j]).clamp(-clip, clip)
-                        v_loss = torch.max(v_loss, (v_clipped - b_ret[j]).square())
-                    pg_loss, v_loss, ent = pg_loss.mean(), v_loss.mean(), entropy.mean()
-                    loss = pg_loss - cfg.ent_coef * ent + cfg.vf_coef * v_loss
+                        v_clipped = b_val + (value - b_val).clamp(-clip, clip)
+                        v_loss = torch.max(v_loss, (v_clipped - b_ret).square())
+                    pg_loss, v_loss = pg_loss.mean(), v_loss.mean()
+                    bonus = (
+                        cfg.ent_coef * dist.entropy().mean() if cfg.ent_coef else 0.0
+                    )
+                    loss = (
+                        pg_loss - bonus + cfg.vf_coef * v_loss
+                    )  # (entropy: logged once)
                     opt.zero_grad(set_to_none=True)
                     loss.backward()
                     if cfg.uses_global_clip:
-                        grad_norm = nn.utils.clip_grad_norm_(agent.parameters(), cfg.max_grad_norm)  # fmt: skip
+                        grad_norm = nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)  # fmt: skip
                     opt.step()
                     with torch.no_grad():
                         kl_sum += ((ratio - 1) - log_ratio).mean()
@@ -462,7 +491,7 @@ class Trainer:
                 "episode_return": float(np.mean(finished)) if finished else math.nan,
                 "avg_return": avg, "mean_reward": raw_reward / n,
                 "valid_fraction": len(idx) / (T * N), "lr": lr, "clip_coef": clip,
-                "pg_loss": pg_loss.item(), "v_loss": v_loss.item(), "entropy": ent.item(),
+                "pg_loss": pg_loss.item(), "v_loss": v_loss.item(), "entropy": dist.entropy().mean().item(),
                 "approx_kl": kl, "clipfrac": float(clipfracs) / max(updates, 1),
                 "grad_norm": float(grad_norm), "updates": updates, **self.gm_measurements()})  # fmt: skip
             if cfg.eval_every and step >= next_eval:
@@ -578,7 +607,7 @@ def load_agent(run_dir: str | Path) -> tuple[Agent, Config, RunningMeanStd | Non
     envs.close()
     if not cfg.norm_obs:
         return agent, cfg, None
-    s, obs_rms = ckpt["obs_rms"], RunningMeanStd(shape=envs.single_observation_space.shape)  # fmt: skip
+    s, obs_rms = ckpt["obs_rms"], RMS(shape=envs.single_observation_space.shape)  # fmt: skip
     obs_rms.mean, obs_rms.var, obs_rms.count = s["mean"].numpy(), s["var"].numpy(), s["count"]  # fmt: skip
     return agent, cfg, obs_rms
 

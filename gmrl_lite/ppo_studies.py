@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from gmrl_lite.config import write_atomic as _write_atomic
-from gmrl_lite.ppo import _write_csv
+from gmrl_lite.config import write_rows
 from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm  # noqa: F401  (also used by the notebooks)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -215,7 +215,7 @@ class Study:
             return
         from gmrl_lite.sweep import _executor  # the sweeps' local process pool
 
-        # each run sets its own torch threads (ppo.Config.threads, 1)
+        # each run sets its own torch threads (one: ppo.Trainer)
         submit, completed, close = _executor("local", min(workers, len(todo)))
         try:
             futures = [submit(self.run_one, *cell) for cell in todo]
@@ -263,7 +263,7 @@ class Study:
                     "sps": s.get("sps"),
                 }
             )
-        _write_csv(self.out / "summary.csv", rows)
+        write_rows(self.out / "summary.csv", rows)
         curves = kept["curves"] + [
             {
                 "env_id": r["summary"]["env_id"],
@@ -274,7 +274,7 @@ class Study:
             for r in results
             for c in r["curve"]
         ]
-        _write_csv(self.out / "curves.csv", curves)
+        write_rows(self.out / "curves.csv", curves)
         evals = kept["evals"] + [
             {
                 "env_id": r["summary"]["env_id"],
@@ -285,8 +285,8 @@ class Study:
             for r in results
             for e in r["evals"]
         ]
-        _write_csv(self.out / "evals.csv", evals)
-        _write_csv(self.out / "table.csv", table(rows))
+        write_rows(self.out / "evals.csv", evals)
+        write_rows(self.out / "table.csv", table(rows))
 
     def write_provenance(self, command: str) -> None:
         """Write OUT/PROVENANCE.json for the whole folder.
@@ -485,11 +485,12 @@ def study_main(
             file=sys.stderr,
         )
         return 2
-    from gmrl_lite import ppo
+    from gmrl_lite.envs import check_env_id
+    from gmrl_lite.ppo import COURSE_ENVS
 
     for e in envs:
         try:
-            ppo._check_env_id(e)
+            check_env_id(e, COURSE_ENVS)
         except ValueError as err:
             print(f"error: --envs: {err}", file=sys.stderr)
             return 2

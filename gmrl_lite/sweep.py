@@ -337,7 +337,7 @@ def _a2c_resolve(spec: Spec, point: dict[str, Any]) -> dict[str, Any]:
 def _ppo_fields(spec: Spec) -> set[str]:
     from gmrl_lite import ppo
 
-    return {f.name for f in dataclasses.fields(ppo.Config)} - {"env_kind"}
+    return {f.name for f in dataclasses.fields(ppo.Config)}
 
 
 def _ppo_resolve(spec: Spec, point: dict[str, Any]) -> dict[str, Any]:
@@ -521,7 +521,7 @@ def _run_a2c(
 def _run_ppo(config: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     from gmrl_lite import ppo
 
-    values = {k: v for k, v in config.items() if k not in ("env_kind", "preset")}
+    values = {k: v for k, v in config.items() if k != "preset"}
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     cfg = ppo.make_config(preset=config.get("preset", "auto"), **values)
     summary = ppo.run(cfg)

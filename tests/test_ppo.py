@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import json
+import math
 import re
 
 import gymnasium as gym
@@ -185,71 +188,109 @@ def test_global_clipping_only_for_wogm_by_default():
     assert not tiny(method="am-wgm").uses_global_clip
     assert tiny(method="m-wgm", global_clip="on").uses_global_clip
     assert not tiny(method="wogm", global_clip="off").uses_global_clip
-
-
-def test_clip_grad_norm_equals_torch():
-    torch.manual_seed(0)
-    a = [torch.nn.Parameter(torch.randn(5, 3)), torch.nn.Parameter(torch.randn(4))]
-    b = [torch.nn.Parameter(p.detach().clone()) for p in a]
-    for ps in (a, b):
-        (sum((p**2).sum() for p in ps) * 3).backward()
-    n1 = ppo.clip_grad_norm(a, 0.5)
-    n2 = torch.nn.utils.clip_grad_norm_(b, 0.5)
-    assert torch.allclose(n1, n2)
-    for p, q in zip(a, b, strict=True):
-        assert torch.allclose(p.grad, q.grad, atol=1e-7)
+    # the trainer reports the norm it clipped, and no norm when it did not clip
+    for method, clipped in (("wogm", True), ("m-wgm", False)):
+        trainer = ppo.Trainer(tiny(method=method))
+        trainer.train()
+        assert all((row["grad_norm"] > 0) is clipped for row in trainer.metrics)
 
 
 def test_wogm_trainer_is_plain_adam_with_clipping():
-    """The wogm optimizer steps exactly as torch.optim.Adam(eps=adam_eps)."""
+    """The wogm trainer's optimizer steps exactly as torch.optim.Adam(eps=adam_eps)."""
     cfg = tiny(method="wogm")
-    torch.manual_seed(0)
-    agent = ppo.Agent(3, 2, False, 8)
-    twin = ppo.Agent(3, 2, False, 8)
-    twin.load_state_dict(agent.state_dict())
-    gm = ppo.make_optimizer(cfg, agent)
+    trainer = ppo.Trainer(cfg)
+    agent, gm = trainer.agent, trainer.optimizer
+    twin = copy.deepcopy(agent)
     adam = torch.optim.Adam(twin.parameters(), lr=cfg.learning_rate, eps=cfg.adam_eps)
-    x = torch.randn(16, 3)
+    x = torch.randn(16, 1)
     for _ in range(3):
         for net, opt in ((agent, gm), (twin, adam)):
             opt.zero_grad()
-            logp, ent, v = net.evaluate(x, torch.zeros(16))
+            _, logp, _, v = net.get_action_and_value(x, torch.zeros(16))
             (v.square().mean() - logp.mean()).backward()
-            ppo.clip_grad_norm(list(net.parameters()), 0.5)
+            torch.nn.utils.clip_grad_norm_(net.parameters(), 0.5)
             opt.step()
     for p, q in zip(agent.parameters(), twin.parameters(), strict=True):
         assert torch.equal(p, q)
 
 
-def test_continuous_logp_matches_torch_normal():
+def test_gaussian_policy_scores_its_own_samples():
+    """The log-probability of a sampled action is that of the same action
+    scored again (rollout and update agree); greedy is the mean."""
     torch.manual_seed(0)
     agent = ppo.Agent(4, 2, True, 8, log_std_init=-0.5)
     obs = torch.randn(6, 4)
-    action, logp, _ = agent.act(obs)
-    mean = agent._forward(agent.actor, obs)
-    dist = torch.distributions.Normal(mean, agent.log_std.exp())
-    assert torch.allclose(logp, dist.log_prob(action).sum(-1), atol=1e-5)
-    logp2, ent, _ = agent.evaluate(obs, action)
-    assert torch.allclose(logp2, logp, atol=1e-5)
-    assert torch.allclose(ent, dist.entropy().sum(-1), atol=1e-5)
+    action, logp, entropy, value = agent.get_action_and_value(obs)
+    _, logp2, entropy2, value2 = agent.get_action_and_value(obs, action)
+    assert action.shape == (6, 2) and logp.shape == entropy.shape == value.shape == (6,)
+    assert torch.equal(logp, logp2) and torch.equal(value, value2)
+    expected = 2 * (0.5 + 0.5 * math.log(2 * math.pi) - 0.5)  # 2 dims, log σ = -0.5
+    assert torch.allclose(entropy2, torch.full((6,), expected))
+    greedy = agent.get_action_and_value(obs, greedy=True)[0]
+    assert torch.equal(greedy, agent.actor(obs))
 
 
-def test_categorical_sampling_frequencies():
+def test_categorical_policy_samples_its_softmax():
     torch.manual_seed(0)
-    probs = torch.tensor([[0.1, 0.6, 0.3]]).expand(20_000, 3)
-    counts = torch.bincount(ppo._sample_categorical(probs), minlength=3) / 20_000
+    agent = ppo.Agent(3, 3, False, 8)
+    with torch.no_grad():  # logits log p whatever the observation
+        for p in agent.actor.parameters():
+            p.zero_()
+        agent.actor[-1].bias.copy_(torch.tensor([0.1, 0.6, 0.3]).log())
+    obs = torch.randn(20_000, 3)
+    action, logp, _, _ = agent.get_action_and_value(obs)
+    counts = torch.bincount(action, minlength=3) / 20_000
     assert torch.allclose(counts, torch.tensor([0.1, 0.6, 0.3]), atol=0.015)
+    assert torch.allclose(logp.exp(), torch.tensor([0.1, 0.6, 0.3])[action])
+    assert torch.equal(
+        agent.get_action_and_value(obs, greedy=True)[0],
+        torch.ones(20_000, dtype=torch.long),
+    )
 
 
 def test_running_mean_std_single_rows_equal_batch():
     rng = np.random.default_rng(1)
     x = rng.normal(3, 2, size=(50, 4))
-    a, b = ppo.RunningMeanStd((4,)), ppo.RunningMeanStd((4,))
+    a, b = ppo.RMS(shape=(4,)), ppo.RMS(shape=(4,))
     a.update(x)
     for row in x:
         b.update(row[None])
     np.testing.assert_allclose(a.mean, b.mean, rtol=1e-10)
     np.testing.assert_allclose(a.var, b.var, rtol=1e-10)
+
+
+def test_observations_are_normalised_clipped_and_frozen_for_evaluation():
+    cfg = tiny(norm_obs=True, clip_obs=0.5)
+    envs, rms = ppo.make_envs(cfg, 2)
+    obs, _ = envs.reset(seed=0)
+    for _ in range(6):
+        obs, *_ = envs.step(np.zeros(2, np.int64))
+        assert obs.dtype == np.float32 and np.abs(obs).max() <= 0.5
+    assert rms.count == pytest.approx(7 * 2 + 1e-4)  # the reset and six steps
+    frozen, same = ppo.make_envs(cfg, 2, obs_rms=rms)
+    assert same is rms
+    frozen.reset(seed=0)
+    frozen.step(np.zeros(2, np.int64))
+    assert rms.count == pytest.approx(7 * 2 + 1e-4)
+
+
+def test_one_gm_setting_reaches_both_trainers_and_their_command_lines(capsys):
+    from gmrl_lite.a2c import A2CConfig
+    from gmrl_lite.a2c import main as a2c_main
+    from gmrl_lite.optim import GMConfig
+
+    gm = [f.name for f in dataclasses.fields(GMConfig)]
+    for config in (ppo.Config, A2CConfig):
+        assert set(gm) <= {f.name for f in dataclasses.fields(config)}
+    for main in (ppo.main, a2c_main):
+        with pytest.raises(SystemExit):
+            main(["CartPole-v1", "--help"] if main is ppo.main else ["--help"])
+        text = capsys.readouterr().out
+        assert all(f"--{name.replace('_', '-')}" in text for name in gm)
+    assert (
+        ppo.make_config(method="m-wgm", rule="paper").optimizer_kwargs()["rule"]
+        == "paper"
+    )
 
 
 # -- presets ----------------------------------------------------------------------------
@@ -291,6 +332,7 @@ def test_paper_presets():
         ({"num_envs": 0}, "num_envs must be an integer >= 1"),
         ({"zeta": 1.0}, "zeta must be a number in [0, 1)"),
         ({"global_clip": "yes"}, "global_clip must be one of"),
+        ({"eta_start": "first_success"}, "eta_start must be an integer >= 0"),
         ({"colour": 1}, "unknown setting 'colour'"),
     ],
 )
@@ -330,16 +372,17 @@ def test_cli_writes_a_complete_run_folder(tmp_path, capsys):
     # the saved agent and statistics reproduce the trainer's final evaluation
     assert np.mean(returns) == pytest.approx(summary["final_eval_return"])
     # a finished run is kept unless --force
-    assert ppo.main(["CartPole-v1", "--steps", "512", "--out", str(out)]) == 2
-    assert "finished run" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        ppo.main(["CartPole-v1", "--steps", "512", "--out", str(out)])
+    assert exit_.value.code == 2 and "finished run" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
     "argv, message",
     [
         (["CartPole-v1", "--method", "adamw"], "method must be one of"),
-        (["CartPole-v1", "--seed", "x"], "seed must be an integer"),
-        (["CartPole-v1", "--steps", "many"], "steps must be an integer"),
+        (["CartPole-v1", "--seed", "x"], "--seed: invalid int value: 'x'"),
+        (["CartPole-v1", "--steps", "many"], "--steps: invalid int value"),
         (["CartPole-v1", "--norm-obs", "maybe"], "--norm-obs: expected true or false"),
         (["Nope-v9"], "env_id must be a registered Gymnasium id"),
     ],
@@ -348,8 +391,9 @@ def test_cli_bad_arguments_fail_at_once_and_write_nothing(
     argv, message, tmp_path, capsys
 ):
     out = tmp_path / "run"
-    assert ppo.main([*argv, "--out", str(out)]) == 2
-    assert message in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        ppo.main([*argv, "--out", str(out)])
+    assert exit_.value.code == 2 and message in capsys.readouterr().err
     assert not out.exists() and not list(tmp_path.iterdir())
 
 
@@ -369,7 +413,7 @@ def test_mujoco_continuous_run(tmp_path):
     assert np.isfinite(s["final_eval_return"]) and s["final_eval_return"] > 0
     agent, cfg2, norm = ppo.load_agent(tmp_path / "idp")
     assert agent.continuous and cfg2.norm_obs
-    assert norm.rms.count > 256  # the statistics were saved with the model
+    assert norm.count > 256  # the statistics were saved with the model
     assert s["metrics"][-1]["lam"] <= 0.5
 
 
