@@ -342,7 +342,9 @@ class _GMBase(Optimizer):
         momentum matrix), `mean_momentum` (mean of M_ζ: the share of the
         update let through), `active_neurons`/`neurons` (rows with any M = 1;
         a row is an output neuron of a weight matrix, or one entry of a bias).
-        Also λ, η and the number of mask recomputations of each group.
+        Also λ, η and the number of mask recomputations of each group, and
+        `active_momentum` and `mean_momentum` of the whole network (the
+        layers' shares weighted by their sizes).
         """
         _check(0 <= run < self.runs, "run", f"in [0, {self.runs})", run)
         stats = {k: v[run].tolist() for k, v in self.layer_stats().items()}
@@ -368,10 +370,16 @@ class _GMBase(Optimizer):
             {"eta_start": st["start"], **{k: st[k] for k in keys}}
             for st in (g["gm_state"][run] for g in self.param_groups)
         ]
+        total = sum(L["numel"] for L in layers)
+        shares = {
+            k: sum(L[k] * L["numel"] for L in layers) / total if total else 0.0
+            for k in ("active_momentum", "mean_momentum")
+        }
         return {
             "lam": groups[0]["lam"],
             "eta": groups[0]["eta"],
             "update_abs_sum": sum(L["update_abs_sum"] for L in layers),
+            **shares,
             "groups": groups,
             "layers": layers,
         }

@@ -1,22 +1,12 @@
 """PPO with gradient monitoring in one file, after CleanRL's ``ppo.py`` and
-``ppo_continuous_action.py``: config, presets, environments, network,
-rollout, advantage, update, evaluation, run folder, command line.
+``ppo_continuous_action.py`` (evaluation and run folders: `ppo_records`).
 
     python -m gmrl_lite train CartPole-v1 --method m-wgm --seed 1 --steps 100000
 
-* Gymnasium 1.x resets a sub-env on the step *after* its episode ended; that
-  step ignores the action and is no transition, so it is marked invalid and
-  kept out of the advantage recursion and the loss.  The observation stored
-  there is the episode's final one: a truncation bootstraps from V(final obs).
-* GM replaces global clipping: the optimizer is always `GMAdam`; wogm is bit
-  for bit Adam plus `clip_grad_norm_`, M-/AM-WGM step without it (the paper).
-  η counts rollouts; `end_iteration` hears each one's mean raw reward per
-  valid step.
-* Observations: Gymnasium's `NormalizeObservation` (float64 statistics), then
-  clipped.  Rewards: divided by the running std of the discounted return, as
-  SB3's `VecNormalize` (Gymnasium's `NormalizeReward` resets that return only
-  at a termination, before adding its reward: not the same, so not used).
-* The value loss is SB3's `mean((V - R)^2)`: `vf_coef` means what it does there.
+Gymnasium 1.x resets a sub-env on the step after its episode ended: that step
+is no transition, so it is marked invalid and kept out of the advantage and
+the loss.  GM replaces global clipping: wogm is Adam (GMAdam, bit for bit) and
+`clip_grad_norm_`, M-/AM-WGM step without it (the paper); η counts rollouts.
 """
 
 from __future__ import annotations
@@ -27,7 +17,7 @@ import json
 import math
 import os
 import time
-from collections import deque
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -45,20 +35,26 @@ from torch.nn import functional as F
 from gmrl_lite import config
 from gmrl_lite.envs import check_env_id
 from gmrl_lite.optim import GMAdam, GMConfig
+from gmrl_lite.ppo_records import evaluate, load_agent, render_episode, save_run  # noqa: F401
 
 MUJOCO_ENVS = ("InvertedDoublePendulum-v5", "HalfCheetah-v5", "Ant-v5", "Humanoid-v5")
-ATARI_ENVS = tuple(f"ALE/{g}-v5" for g in ("BattleZone", "Frostbite", "Gopher",
-    "Kangaroo", "TimePilot", "Zaxxon", "MontezumaRevenge", "Pitfall", "Skiing", "Solaris"))  # fmt: skip
+ATARI_ENVS = tuple(f"ALE/{g}-v5" for g in ("BattleZone", "Frostbite", "Gopher", "Kangaroo",
+    "TimePilot", "Zaxxon", "MontezumaRevenge", "Pitfall", "Skiing", "Solaris"))  # fmt: skip
 """The paper's ten Atari games: six random ones, then four hard-exploration ones."""
 COURSE_ENVS = ("CartPole-v1", *MUJOCO_ENVS, *ATARI_ENVS)
 GM_METHODS = ("wogm", "m-wgm", "am-wgm")
 """The methods the paper runs with PPO (any of `gmrl_lite.METHODS` works)."""
+GM_MEASURES = ("lam", "active_momentum", "mean_momentum", "update_abs_sum")
+"""What `metrics` records of GMAdam's measurements after each update (GM methods)."""
+PRESETS = tomllib.loads(Path(__file__).with_name("ppo_presets.toml").read_text())
+"""The published hyperparameter sets, per name (the data: ppo_presets.toml)."""
+AUTO_PRESETS: dict[str, str] = PRESETS.pop("auto")
+"""preset="auto": the preset of an env whose entry point contains the key."""
 
 
 @dataclasses.dataclass
 class Config(GMConfig):
-    """One PPO run: CleanRL's defaults (GM's: GMConfig's); `make_config` puts
-    a preset over them."""
+    """One PPO run: CleanRL's defaults (GM: GMConfig's); `make_config` adds a preset."""
 
     env_id: str = "CartPole-v1"
     """Gymnasium id: CartPole-v1, a MuJoCo v5 id, or ALE/<Game>-v5 (read from RAM)"""
@@ -91,7 +87,7 @@ class Config(GMConfig):
     sign_reward: bool = False
     """train on sign(reward), Atari's reward clipping (reported returns stay raw)"""
     clip_actions: bool = True
-    """clip continuous actions to the action space (log-probabilities stay the sample's)"""
+    """clip continuous actions to the action space (log-probabilities: the sample's)"""
     hidden: int = 64
     """units per hidden layer of the actor and of the critic"""
     layers: int = 2
@@ -148,17 +144,18 @@ class Config(GMConfig):
                       frameskip=1, eval_every=0, eta_start=0, seed=0)  # fmt: skip
         positive = ("learning_rate", "clip_coef", "max_grad_norm", "clip_obs",
                     "clip_reward", "obs_scale", "adam_eps")  # fmt: skip
-        unit = ("gamma", "gae_lambda", "repeat_action_probability")
+        unit, nonnegative = ("gamma", "gae_lambda", "repeat_action_probability"), ("ent_coef", "vf_coef")  # fmt: skip
         config.require(self, {
             "preset": (self.preset in presets, f"one of {presets}"),
             "global_clip": (self.global_clip in ("auto", "on", "off"), "one of [auto, on, off]"),
             **{k: (config.is_count(v[k], lo), f"an integer >= {lo}") for k, lo in counts.items()},
-            **{k: (config.is_number(v[k], 0, 1), "a number in [0, 1]") for k in unit},
             **{k: (config.is_number(v[k], 0) and v[k] > 0, "a finite number > 0") for k in positive},
-            **{k: (config.is_number(v[k], 0), "a finite number >= 0") for k in ("ent_coef", "vf_coef")},
-            "target_kl": (v["target_kl"] is None or config.is_number(v["target_kl"], 1e-300), "> 0 or None"),
-            "max_episode_steps": (v["max_episode_steps"] is None
-                                  or config.is_count(v["max_episode_steps"], 1), ">= 1 or None"),
+            **{k: (config.is_number(v[k], 0, 1), "a number in [0, 1]") for k in unit},
+            **{k: (config.is_number(v[k], 0), "a finite number >= 0") for k in nonnegative},
+            "target_kl": (v["target_kl"] is None or config.is_number(v["target_kl"], 1e-300),
+                          "a number > 0 or None"),
+            "max_episode_steps": (v["max_episode_steps"] is None or config.is_count(
+                v["max_episode_steps"], 1), "an integer >= 1 or None"),
         })  # fmt: skip
         super().__post_init__()  # the GM settings: GMAdam's checks
         check_env_id(self.env_id, COURSE_ENVS)
@@ -177,132 +174,80 @@ class Config(GMConfig):
         return self.method == "wogm" if auto else self.global_clip == "on"
 
 
-# fmt: off
-_MUJOCO = {  # Schulman et al. 2017's MuJoCo setup with CleanRL's details; SPEC §2
-    "all": dict(num_envs=1, num_steps=2048, minibatch_size=64, norm_obs=True, norm_reward=True),
-    "wogm": dict(learning_rate=2.5e-4, hidden=64, update_epochs=4),
-    "gm": dict(learning_rate=3e-4, hidden=96, update_epochs=5, zeta=0.99, lam=0.5,
-               mask_init=1.0, alpha=0.05, eta_start=150, eta_repeat=50),
-}
-PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    "mujoco-paper": _MUJOCO,
-    "mujoco-paper-zeta9995": {**_MUJOCO, "gm": {**_MUJOCO["gm"], "zeta": 0.9995}},
-    "atari-paper": {  # Schulman et al. 2017's Atari setup, from RAM, no frame skip; SPEC §2
-        "all": dict(num_envs=8, num_steps=128, minibatch_size=256, update_epochs=3,
-                    clip_coef=0.1, anneal_clip=True, ent_coef=0.01, obs_scale=1 / 255,
-                    sign_reward=True, frameskip=1, repeat_action_probability=0.0,
-                    eval_episodes=3),
-        "wogm": dict(learning_rate=2.5e-4, hidden=64),
-        "gm": dict(learning_rate=4e-4, hidden=96, zeta=0.999, lam=0.5, mask_init=0.0,
-                   alpha=0.1, eta_start=2000, eta_repeat=1000),
-    },
-    "cartpole": {  # rl-zoo's hyperparams/ppo.yml CartPole-v1, for every method
-        "all": dict(num_envs=8, num_steps=32, minibatch_size=256, gae_lambda=0.8,
-                    gamma=0.98, update_epochs=20, learning_rate=1e-3, anneal_clip=True,
-                    clip_vloss=False, eval_every=10_000),
-    },
-    "sb3-mujoco": {  # rl-zoo's MuJoCo defaults (normalize: true; SB3's PPO defaults)
-        "all": dict(num_envs=1, num_steps=2048, minibatch_size=64, update_epochs=10,
-                    learning_rate=3e-4, anneal_lr=False, clip_vloss=False,
-                    norm_obs=True, norm_reward=True),
-    },
-}
-PRESETS["sb3-cartpole"] = PRESETS["cartpole"]
-"""Hyperparameter sets: settings for "all" methods, then "wogm" or "gm" (any GM method)."""
-AUTO_PRESETS = {"ale_py": "atari-paper", "cartpole": "cartpole", "mujoco": "mujoco-paper"}
-"""preset="auto": the preset of an env whose entry point contains the key (else none)."""
-# fmt: on
-
-
 def make_config(**overrides: Any) -> Config:
     """A validated Config: defaults, then the preset of (env, method), then
     `overrides` (explicit values always win)."""
     names = {f.name for f in dataclasses.fields(Config)}
     if unknown := sorted(set(overrides) - names):
-        raise ValueError(
-            f"unknown setting {unknown[0]!r}; settings are {sorted(names)}"
-        )
+        raise ValueError(f"unknown setting {unknown[0]!r}; settings are {sorted(names)}")  # fmt: skip
     preset = overrides.get("preset", "auto")
     if preset == "auto":
         check_env_id(env_id := overrides.get("env_id", Config.env_id), COURSE_ENVS)
         entry = str(gym.spec(env_id).entry_point)
         preset = next((p for k, p in AUTO_PRESETS.items() if k in entry), "none")
-    parts = PRESETS.get(preset, {})
-    method = "wogm" if overrides.get("method", Config.method) == "wogm" else "gm"
-    return Config(**{**parts.get("all", {}), **parts.get(method, {}), **overrides,
-                     "preset": preset})  # fmt: skip
+    sets, method = PRESETS.get(preset, {}), overrides.get("method", Config.method)
+    chosen = sets.get("wogm" if method == "wogm" else "gm", {})
+    return Config(**{**sets.get("all", {}), **chosen, **overrides, "preset": preset})
 
 
 class RMS(RunningMeanStd):
-    """Gymnasium's float64 running mean and variance, without np.mean and
-    np.var for a single row (a single env): the same numbers, faster."""
+    """Gymnasium's running mean and variance (float64), faster for one row."""
 
     def update(self, x: np.ndarray) -> None:
-        if len(x) == 1:
-            return self.update_from_moments(x[0], 0.0, 1)
-        return super().update(x)
+        if len(x) != 1:
+            return super().update(x)
+        return self.update_from_moments(x[0], 0.0, 1)
 
 
-# -- environments ---------------------------------------------------------------------
-def make_env_kwargs(cfg: Config, **kwargs: Any) -> dict[str, Any]:
-    """gym.make's arguments for the run's env (Atari: RAM, the ALE settings)."""
+def make_envs(
+    cfg: Config, num_envs: int, obs_rms: RunningMeanStd | None = None, **kwargs: Any
+) -> tuple[VectorEnv, RunningMeanStd | None]:
+    """The run's vector env (next-step autoreset; CartPole: the numpy one):
+    actions clipped, observations float32 × obs_scale, with norm_obs
+    normalised and clipped.  Also its statistics: new ones that it updates, or
+    `obs_rms`, frozen (evaluation)."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless MuJoCo, set before its import
-    if cfg.env_id.startswith("ALE/"):
-        check_env_id(cfg.env_id)  # registers the ALE ids
+    if cfg.env_id.startswith("ALE/"):  # the RAM, frame skip and sticky actions
         kwargs.update(obs_type="ram", frameskip=cfg.frameskip,
                       repeat_action_probability=cfg.repeat_action_probability)  # fmt: skip
     if cfg.max_episode_steps is not None:
         kwargs["max_episode_steps"] = cfg.max_episode_steps
-    return kwargs
-
-
-def make_envs(cfg: Config, num_envs: int, obs_rms: RunningMeanStd | None = None,
-              **kwargs: Any) -> tuple[VectorEnv, RunningMeanStd | None]:  # fmt: skip
-    """The run's vector env (next-step autoreset; CartPole: Gymnasium's numpy
-    one), its observations float32 × obs_scale and with norm_obs normalised and
-    clipped.  Returns it and its statistics: new ones that it updates, or
-    `obs_rms`, frozen (evaluation)."""
-    kwargs = make_env_kwargs(cfg, **kwargs)
     if cfg.env_id.startswith("CartPole"):
         envs = gym.make_vec(cfg.env_id, num_envs, "vector_entry_point", **kwargs)
     else:
-        mode = {"autoreset_mode": AutoresetMode.NEXT_STEP}
-        envs = gym.make_vec(cfg.env_id, num_envs, "sync", vector_kwargs=mode, **kwargs)
+        reset = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+        envs = gym.make_vec(cfg.env_id, num_envs, "sync", vector_kwargs=reset, **kwargs)
     if envs.metadata.get("autoreset_mode") != AutoresetMode.NEXT_STEP:
-        raise ValueError(
-            f"{cfg.env_id}: the vector env must autoreset on the next step"
-        )
-    if isinstance(envs.single_action_space, gym.spaces.Box) and cfg.clip_actions:
-        low, high = envs.single_action_space.low, envs.single_action_space.high
-        envs = wrappers.TransformAction(envs, lambda a: np.clip(a, low, high),
-                                        single_action_space=gym.spaces.Box(-np.inf, np.inf, low.shape))  # fmt: skip
+        raise ValueError(f"{cfg.env_id}'s vector env must autoreset on the next step")
+    unbounded = lambda space: gym.spaces.Box(-np.inf, np.inf, space.shape)  # noqa: E731
+    act = envs.single_action_space
+    if isinstance(act, gym.spaces.Box) and cfg.clip_actions:
+        clip = lambda a: np.clip(a, act.low, act.high)  # noqa: E731
+        envs = wrappers.TransformAction(envs, clip, single_action_space=unbounded(act))
     space, scale = envs.single_observation_space, np.float32(cfg.obs_scale)
     if space.dtype != np.float32 or scale != 1:
-        box = gym.spaces.Box(-np.inf, np.inf, space.shape)
+        to_float, box = lambda o: o.astype(np.float32) * scale, unbounded(space)
         envs = wrappers.TransformObservation(
-            envs, lambda o: o.astype(np.float32) * scale, single_observation_space=box
+            envs, to_float, single_observation_space=box
         )
     if cfg.norm_obs:
         envs = wrappers.NormalizeObservation(envs)
         envs.update_running_mean = obs_rms is None
-        envs.obs_rms = obs_rms = obs_rms or RMS(shape=space.shape)
-        c = cfg.clip_obs
-        envs = wrappers.TransformObservation(envs, lambda o: np.clip(o, -c, c))
+        envs.obs_rms = obs_rms = obs_rms or RMS(shape=space.shape)  # float64
+        envs = wrappers.TransformObservation(envs, lambda o: np.clip(o, -cfg.clip_obs, cfg.clip_obs))  # fmt: skip
     return envs, obs_rms
 
 
-# -- network --------------------------------------------------------------------------
 class MLP(nn.Sequential):
-    """Linear layers with tanh between (all made, then initialised: the RNG
-    order of the results so far), run in one call instead of one per layer."""
+    """Linear layers with tanh between, all made, then initialised (orthogonal:
+    gain √2, the head `head_gain`); one call runs them all."""
 
     def __init__(self, sizes: list[int], head_gain: float, ortho: bool) -> None:
-        mods = [m for a, b in zip(sizes, sizes[1:], strict=False) for m in (nn.Linear(a, b), nn.Tanh())]  # fmt: skip
-        super().__init__(*mods[:-1])
-        self.linears = mods[:-1:2]
+        pairs = zip(sizes, sizes[1:], strict=False)
+        super().__init__(*[m for a, b in pairs for m in (nn.Linear(a, b), nn.Tanh())][:-1])  # fmt: skip
+        self.linears = list(self)[::2]
         for m in self.linears if ortho else []:
-            gain = head_gain if m is self.linears[-1] else math.sqrt(2)
-            nn.init.orthogonal_(m.weight, gain)
+            nn.init.orthogonal_(m.weight, head_gain if m is self.linears[-1] else 2**0.5)  # fmt: skip
             nn.init.zeros_(m.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -327,7 +272,7 @@ class Agent(nn.Module):
         return self.critic(x).squeeze(-1)
 
     def get_dist(self, x: torch.Tensor) -> Distribution:
-        """The policy at observations `x`: Categorical, or a diagonal Gaussian."""
+        """The policy at observations `x`."""
         if not self.continuous:
             return Categorical(logits=self.actor(x), validate_args=False)
         normal = Normal(self.actor(x), self.log_std.exp(), validate_args=False)
@@ -335,9 +280,9 @@ class Agent(nn.Module):
 
     def get_action_and_value(
         self, x: torch.Tensor, action: torch.Tensor | None = None, greedy: bool = False
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(action, its log-probability, entropy, value); without `action`, a
-        sampled one (greedy: the most probable)."""
+    ) -> tuple[torch.Tensor, ...]:
+        """(action, log-probability, entropy, value); a sampled (greedy: the
+        likeliest) action unless one is given."""
         dist = self.get_dist(x)
         if action is None:
             action = dist.mode if greedy else dist.sample()
@@ -355,15 +300,13 @@ def make_agent(cfg: Config, envs: VectorEnv) -> Agent:
                  cfg.ortho_init, cfg.log_std_init)  # fmt: skip
 
 
-# -- advantage ------------------------------------------------------------------------
 def compute_gae(rewards: np.ndarray, values: np.ndarray, next_value: np.ndarray,
                 terminated: np.ndarray, done: np.ndarray, valid: np.ndarray,
                 gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """GAE of a (T, N) rollout with next-step autoreset: (advantages, returns).
-    Step t bootstraps from the value of the observation stored at t+1 (when t
-    ended an episode, its final observation: kept for a truncation, cut by
-    `terminated`); the recursion stops at every end, and invalid steps (the
-    reset step after an end) get advantage 0 and pass nothing on."""
+    Step t bootstraps from V(obs stored at t+1): an ended episode's final obs,
+    kept for a truncation, cut by `terminated`.  The recursion stops at every
+    end; invalid (reset) steps get advantage 0 and pass nothing on."""
     adv, last = np.zeros_like(rewards), np.zeros_like(next_value)
     for t in range(len(rewards) - 1, -1, -1):
         nv = next_value if t == len(rewards) - 1 else values[t + 1]
@@ -372,23 +315,21 @@ def compute_gae(rewards: np.ndarray, values: np.ndarray, next_value: np.ndarray,
     return adv, adv + values
 
 
-# -- training -------------------------------------------------------------------------
 class Trainer:
     """One PPO run: `train()` returns its summary and fills `metrics` (a row
     per iteration), `evals`, `episodes` (step, return, length), `last_rollout`."""
 
-    def __init__(self, cfg: Config, progress: Callable[[dict], Any] | None = None) -> None:  # fmt: skip
-        self.cfg, self.progress = cfg, progress
+    def __init__(self, cfg: Config, progress: Callable[[dict], Any] | None = None):
+        self.cfg, self.progress, self.eval_seconds = cfg, progress, 0.0
         torch.set_num_threads(1)  # small networks gain nothing from more threads
         torch.manual_seed(cfg.seed)
         self.envs, self.obs_rms = make_envs(cfg, cfg.num_envs)
         self.agent = make_agent(cfg, self.envs)
-        self.optimizer = GMAdam(list(self.agent.named_parameters()), **cfg.optimizer_kwargs())  # fmt: skip
-        self.metrics: list[dict[str, Any]] = []
-        self.evals: list[dict[str, Any]] = []
-        self.episodes: list[tuple[int, float, int]] = []
+        named = list(self.agent.named_parameters())
+        self.optimizer = GMAdam(named, **cfg.optimizer_kwargs())
+        self.metrics, self.evals = [], []  # dicts: a row per iteration, per evaluation
+        self.episodes: list[tuple[int, float, int]] = []  # (step, return, length)
         self.last_rollout: dict[str, np.ndarray] = {}
-        self.eval_seconds = 0.0
 
     def train(self) -> dict[str, Any]:
         cfg, envs, agent, opt = self.cfg, self.envs, self.agent, self.optimizer
@@ -399,22 +340,18 @@ class Trainer:
         rew, term, done, valid = (np.zeros((T, N), np.float32) for _ in range(4))
         next_obs = torch.from_numpy(envs.reset(seed=cfg.seed)[0])
         next_valid, ep_ret, ep_len = np.ones(N, bool), np.zeros(N), np.zeros(N, int)
-        ret, ret_rms, window = np.zeros(N), RMS(shape=()), deque(maxlen=100)
-        best, step, start, next_eval = -math.inf, 0, time.perf_counter(), cfg.eval_every
+        ret, ret_rms, best, step = np.zeros(N), RMS(shape=()), -math.inf, 0
+        start, next_eval = time.perf_counter(), cfg.eval_every
         for iteration in range(1, cfg.num_iterations + 1):
             frac = 1.0 - (iteration - 1) / cfg.num_iterations
             lr = cfg.learning_rate * (frac if cfg.anneal_lr else 1.0)
-            for group in opt.param_groups:
-                group["lr"] = lr
+            opt.param_groups[0]["lr"] = lr
             clip = cfg.clip_coef * (frac if cfg.anneal_clip else 1.0)
             raw_reward, finished = 0.0, []
             for t in range(T):  # -- rollout
                 obs[t], valid[t] = next_obs, next_valid
                 with torch.inference_mode():
-                    dist, values[t] = (
-                        agent.get_dist(next_obs),
-                        agent.get_value(next_obs),
-                    )
+                    dist, values[t] = agent.get_dist(next_obs), agent.get_value(next_obs)  # fmt: skip
                     actions[t] = action = dist.sample()
                     logps[t] = dist.log_prob(action)
                 o, r, te, tr, _ = envs.step(action.numpy())
@@ -438,37 +375,32 @@ class Trainer:
             with torch.no_grad():  # -- advantage
                 next_value = agent.get_value(next_obs).numpy()
             lam = cfg.gae_lambda if cfg.gae else 1.0
-            adv, returns = compute_gae(rew, values.numpy(), next_value, term, done, valid, cfg.gamma, lam)  # fmt: skip
-            self.last_rollout = dict(valid=valid, done=done, adv=adv, ret=returns)
+            adv, ret_ = compute_gae(rew, values.numpy(), next_value, term, done, valid, cfg.gamma, lam)  # fmt: skip
+            self.last_rollout = dict(valid=valid, done=done, adv=adv, ret=ret_)
             idx = np.flatnonzero(valid.reshape(-1))
             batch = [x.flatten(0, 1)[idx] for x in (obs, actions, logps, values)]
-            batch += [torch.from_numpy(x.reshape(-1)[idx]) for x in (adv, returns)]
+            batch += [torch.from_numpy(x.reshape(-1)[idx]) for x in (adv, ret_)]
             clipfracs, grad_norm, updates = torch.zeros(()), torch.zeros(()), 0
             for _epoch in range(cfg.update_epochs):  # -- update
                 perm, kl_sum, kl_n = torch.randperm(len(idx)), torch.zeros(()), 0
                 minibatches = [x[perm].split(cfg.minibatch_size) for x in batch]
-                for b_obs, b_act, b_logp, b_val, adv_j, b_ret in zip(*minibatches, strict=True):  # fmt: skip
+                for b_obs, b_act, b_logp, b_val, b_adv, b_ret in zip(*minibatches, strict=True):  # fmt: skip
                     dist, value = agent.get_dist(b_obs), agent.get_value(b_obs)
                     log_ratio = dist.log_prob(b_act) - b_logp
                     ratio = log_ratio.exp()
-                    if cfg.norm_adv and len(adv_j) > 1:
-                        adv_j = (adv_j - adv_j.mean()) / (adv_j.std() + 1e-8)
-                    pg_loss = -adv_j * ratio
+                    if cfg.norm_adv and len(b_adv) > 1:
+                        b_adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8)
+                    pg_loss = -b_adv * ratio
                     if cfg.clip_surrogate:
-                        pg_loss = torch.max(pg_loss, -adv_j * ratio.clamp(1 - clip, 1 + clip))  # fmt: skip
+                        pg_loss = torch.max(pg_loss, -b_adv * ratio.clamp(1 - clip, 1 + clip))  # fmt: skip
                     v_loss = (value - b_ret).square()
                     if cfg.clip_vloss:
                         v_clipped = b_val + (value - b_val).clamp(-clip, clip)
                         v_loss = torch.max(v_loss, (v_clipped - b_ret).square())
                     pg_loss, v_loss = pg_loss.mean(), v_loss.mean()
-                    bonus = (
-                        cfg.ent_coef * dist.entropy().mean() if cfg.ent_coef else 0.0
-                    )
-                    loss = (
-                        pg_loss - bonus + cfg.vf_coef * v_loss
-                    )  # (entropy: logged once)
+                    bonus = cfg.ent_coef * dist.entropy().mean() if cfg.ent_coef else 0.0  # fmt: skip
                     opt.zero_grad(set_to_none=True)
-                    loss.backward()
+                    (pg_loss - bonus + cfg.vf_coef * v_loss).backward()
                     if cfg.uses_global_clip:
                         grad_norm = nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)  # fmt: skip
                     opt.step()
@@ -481,150 +413,70 @@ class Trainer:
                     break
             n = max(len(idx), 1)
             opt.end_iteration(mean_reward=raw_reward / n, steps=n)
-            window.extend(finished)  # -- logging
-            avg = float(np.mean(window)) if window else math.nan
-            best = max(best, avg) if window else best
+            window = [e[1] for e in self.episodes[-100:]]  # -- logging: the paper's
+            best = max(best, float(np.mean(window))) if window else best
             seconds = time.perf_counter() - start - self.eval_seconds
+            mean = lambda x: float(np.mean(x)) if x else math.nan  # noqa: E731
             self.metrics.append({
                 "iteration": iteration, "global_step": step, "time": seconds,
                 "sps": step / seconds, "episodes": len(finished),
-                "episode_return": float(np.mean(finished)) if finished else math.nan,
-                "avg_return": avg, "mean_reward": raw_reward / n,
-                "valid_fraction": len(idx) / (T * N), "lr": lr, "clip_coef": clip,
-                "pg_loss": pg_loss.item(), "v_loss": v_loss.item(), "entropy": dist.entropy().mean().item(),
+                "episode_return": mean(finished), "avg_return": mean(window),
+                "mean_reward": raw_reward / n, "valid_fraction": len(idx) / (T * N),
+                "lr": lr, "clip_coef": clip, "pg_loss": pg_loss.item(),
+                "v_loss": v_loss.item(), "entropy": dist.entropy().mean().item(),
                 "approx_kl": kl, "clipfrac": float(clipfracs) / max(updates, 1),
-                "grad_norm": float(grad_norm), "updates": updates, **self.gm_measurements()})  # fmt: skip
+                "grad_norm": float(grad_norm), "updates": updates})  # fmt: skip
+            if cfg.method != "wogm":
+                m = opt.measurements()
+                self.metrics[-1].update({k: m[k] for k in GM_MEASURES})
             if cfg.eval_every and step >= next_eval:
                 self.evaluate(step)
-                while next_eval <= step:
-                    next_eval += cfg.eval_every
+                next_eval += cfg.eval_every * (1 + (step - next_eval) // cfg.eval_every)
             if self.progress is not None:
                 self.progress(self.metrics[-1])
         train_seconds = time.perf_counter() - start - self.eval_seconds
         final = self.evaluate(step)
         envs.close()
-        return {"env_id": cfg.env_id, "method": cfg.method, "seed": cfg.seed,
-                "preset": cfg.preset, "steps": step, "iterations": cfg.num_iterations,
-                "wall_seconds": time.perf_counter() - start, "train_seconds": train_seconds,
-                "sps": step / train_seconds, "max_avg_return": best if self.episodes else None,
-                "final_avg_return": float(np.mean(window)) if window else None,
-                "final_eval_return": final["eval_return"], "final_eval_std": final["eval_std"],
-                "best_eval_return": max(e["eval_return"] for e in self.evals),
-                "training_episodes": len(self.episodes), "final_lam": opt.run_state()["lam"]}  # fmt: skip
-
-    def gm_measurements(self) -> dict[str, float]:
-        """GM methods: λ, the shares of M_ζ (by weight) and Σ|update| of the last step."""
-        if self.cfg.method == "wogm":
-            return {}
-        m = self.optimizer.measurements()
-        total = sum(layer["numel"] for layer in m["layers"])
-        share = {k: sum(la[k] * la["numel"] for la in m["layers"]) / total
-                 for k in ("active_momentum", "mean_momentum")}  # fmt: skip
-        return {"lam": m["lam"], **share, "update_abs_sum": m["update_abs_sum"]}
+        return {
+            "env_id": cfg.env_id, "method": cfg.method, "seed": cfg.seed, "preset": cfg.preset,
+            "steps": step, "iterations": cfg.num_iterations,
+            "wall_seconds": time.perf_counter() - start, "train_seconds": train_seconds,
+            "sps": step / train_seconds, "max_avg_return": best if self.episodes else None,
+            "final_avg_return": float(np.mean(window)) if window else None,
+            "final_eval_return": final["eval_return"], "final_eval_std": final["eval_std"],
+            "best_eval_return": max(e["eval_return"] for e in self.evals),
+            "training_episodes": len(self.episodes), "final_lam": opt.run_state()["lam"],
+        }  # fmt: skip
 
     def evaluate(self, step: int) -> dict[str, Any]:
         """Evaluate now, into `evals` (its time is kept out of steps per second)."""
         t0, cfg = time.perf_counter(), self.cfg
-        r = evaluate(
-            self.agent, cfg, self.obs_rms, cfg.eval_episodes, 10_000 + cfg.seed
-        )
+        r = evaluate(self.agent, cfg, self.obs_rms, cfg.eval_episodes, 10_000 + cfg.seed)  # fmt: skip
         self.evals.append({"global_step": step, "eval_return": float(np.mean(r)),
                            "eval_std": float(np.std(r)), "episodes": len(r)})  # fmt: skip
         self.eval_seconds += time.perf_counter() - t0
         return self.evals[-1]
 
 
-def evaluate(agent: Agent, cfg: Config, obs_rms: RunningMeanStd | None, episodes: int,
-             seed: int = 10_000, frames: list | None = None, max_steps: int = 10**9) -> list[float]:  # fmt: skip
-    """Returns of `episodes` greedy episodes, one per sub-env (raw rewards,
-    statistics `obs_rms` frozen); into `frames`, sub-env 0's RGB frames."""
-    envs, _ = make_envs(cfg, episodes, obs_rms, **_render_kwargs(cfg, frames))
-    obs, _ = envs.reset(seed=seed)
-    total, running = np.zeros(episodes), np.ones(episodes, bool)
-    for _ in range(max_steps):
-        if frames is not None:
-            frames.append(envs.render()[0])
-        if not running.any():
-            break
-        with torch.no_grad():
-            action = agent.get_action_and_value(torch.from_numpy(obs), greedy=True)[0]
-        obs, r, te, tr, _ = envs.step(action.numpy())
-        total += np.where(running, r, 0.0)
-        running &= ~(te | tr)
-    envs.close()
-    return total.tolist()
-
-
-def _render_kwargs(cfg: Config, frames: list | None) -> dict[str, Any]:
-    if frames is None:
-        return {}
-    mujoco = "mujoco" in str(gym.spec(cfg.env_id).entry_point)
-    return dict(
-        render_mode="rgb_array", **(dict(width=320, height=240) if mujoco else {})
-    )
-
-
-def render_episode(agent: Agent, cfg: Config, obs_rms: RunningMeanStd | None,
-                   max_steps: int = 300, seed: int = 0) -> list[np.ndarray]:  # fmt: skip
-    """RGB frames of one greedy episode, at most `max_steps` + 1 (MuJoCo
-    renders headless with MUJOCO_GL=egl, or osmesa where EGL is missing)."""
-    frames: list[np.ndarray] = []
-    evaluate(agent, cfg, obs_rms, 1, seed, frames=frames, max_steps=max_steps + 1)
-    return frames
-
-
-# -- run folder and command line ------------------------------------------------------
 def run(cfg: Config, out: str | Path | None = None,
         progress: Callable[[dict], Any] | None = None) -> dict[str, Any]:  # fmt: skip
-    """Train one run; with `out`, write its folder (config.json, metrics.csv,
-    evals.csv, episodes.csv, model.pt, summary.json), built as `<out>.partial`
-    and renamed when complete."""
+    """Train one run; with `out`, write its run folder (`ppo_records`).  The
+    summary is returned with the iterations' `metrics` and the `evals`."""
     trainer = Trainer(cfg, progress=progress)
     summary = trainer.train()
     if out is not None:
-        with config.new_folder(out) as folder:
-            rms, names = trainer.obs_rms, ("global_step", "return", "length")
-            config.write_json(folder / "config.json", dataclasses.asdict(cfg))
-            config.write_rows(folder / "metrics.csv", trainer.metrics)
-            config.write_rows(folder / "evals.csv", trainer.evals)
-            episodes = [dict(zip(names, e, strict=True)) for e in trainer.episodes]
-            config.write_rows(folder / "episodes.csv", episodes)
-            stats = rms and {"mean": torch.from_numpy(rms.mean), "var": torch.from_numpy(rms.var), "count": rms.count}  # fmt: skip
-            torch.save({"model": trainer.agent.state_dict(), "obs_rms": stats,
-                        "config": dataclasses.asdict(cfg)}, folder / "model.pt")  # fmt: skip
-            config.write_json(folder / "summary.json", {**summary, "provenance": config.provenance()})  # fmt: skip
+        save_run(trainer, summary, out)
     return {**summary, "metrics": trainer.metrics, "evals": trainer.evals}
-
-
-def load_agent(run_dir: str | Path) -> tuple[Agent, Config, RunningMeanStd | None]:
-    """The trained agent of a run folder, its config and observation statistics."""
-    ckpt = torch.load(Path(run_dir) / "model.pt", weights_only=True)
-    names = {f.name for f in dataclasses.fields(Config)}
-    cfg = Config(**{k: v for k, v in ckpt["config"].items() if k in names})
-    envs, _ = make_envs(cfg, 1)
-    agent = make_agent(cfg, envs)
-    agent.load_state_dict(ckpt["model"])
-    envs.close()
-    if not cfg.norm_obs:
-        return agent, cfg, None
-    s, obs_rms = ckpt["obs_rms"], RMS(shape=envs.single_observation_space.shape)  # fmt: skip
-    obs_rms.mean, obs_rms.var, obs_rms.count = s["mean"].numpy(), s["var"].numpy(), s["count"]  # fmt: skip
-    return agent, cfg, obs_rms
 
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m gmrl_lite train ENV_ID ...`: train one run into a run folder."""
-    parser = argparse.ArgumentParser(prog="python -m gmrl_lite train",
-                                     description="Train PPO, with or without GM, on a Gymnasium env.")  # fmt: skip
-    parser.add_argument("env_id", help=f"a Gymnasium id such as {', '.join(COURSE_ENVS[:3])}")  # fmt: skip
-    config.add_arguments(
-        parser, Config, skip=("env_id",), unset=True
-    )  # unset: preset's
+    parser = argparse.ArgumentParser("python -m gmrl_lite train", description=__doc__.split("\n")[0])  # fmt: skip
+    parser.add_argument("env_id", help=f"a Gymnasium id such as {COURSE_ENVS[1]}")
+    config.add_arguments(parser, Config, skip=("env_id",), unset=True)  # else: preset's
     add = parser.add_argument
     add("--steps", dest="total_timesteps", type=int, default=argparse.SUPPRESS)
-    add(
-        "--out", type=Path, help="the run folder (default: runs/<env>/<method>-s<seed>)"
-    )
+    add("--out", type=Path, help="run folder (default: runs/<env>/<method>-s<seed>)")
     add("--force", action="store_true", help="overwrite a finished run folder")
     add("--quiet", action="store_true", help="print only the summary")
     args, fields = parser.parse_args(argv), [f.name for f in dataclasses.fields(Config)]
@@ -644,6 +496,5 @@ def main(argv: list[str] | None = None) -> int:
 
     summary = run(cfg, out, progress=progress)
     keys = ("env_id", "method", "seed", "steps", "sps", "max_avg_return", "final_eval_return")  # fmt: skip
-    print(json.dumps({k: summary[k] for k in keys}))
-    print(f"wrote {out}")
+    print(json.dumps({k: summary[k] for k in keys}), f"\nwrote {out}")
     return 0

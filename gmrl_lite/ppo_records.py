@@ -1,0 +1,117 @@
+"""A PPO agent evaluated and rendered, the run folder that `ppo.run` writes,
+and the trained agent read back from it (CleanRL keeps such helpers in
+`cleanrl_utils`, beside the one-file algorithm; `gmrl_lite.ppo` re-exports
+them).
+
+A run folder holds config.json, metrics.csv (a row per iteration), evals.csv,
+episodes.csv, model.pt (the weights and observation statistics; loadable with
+`torch.load(weights_only=True)`) and summary.json (with its provenance).  It
+is built as `<out>.partial` and renamed when complete, so a folder named
+`out` is never half-written.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from gmrl_lite import config
+
+if TYPE_CHECKING:
+    from gymnasium.wrappers.utils import RunningMeanStd
+
+    from gmrl_lite.ppo import Agent, Config, Trainer
+
+
+def evaluate(agent: Agent, cfg: Config, obs_rms: RunningMeanStd | None,
+             episodes: int, seed: int = 10_000) -> list[float]:  # fmt: skip
+    """Returns of `episodes` greedy episodes, one per sub-env (raw rewards,
+    observation statistics `obs_rms` frozen)."""
+    from gmrl_lite import ppo
+
+    envs, _ = ppo.make_envs(cfg, episodes, obs_rms)
+    obs, _ = envs.reset(seed=seed)
+    total, running = np.zeros(episodes), np.ones(episodes, bool)
+    while running.any():
+        with torch.no_grad():
+            action = agent.get_action_and_value(torch.from_numpy(obs), greedy=True)[0]
+        obs, r, te, tr, _ = envs.step(action.numpy())
+        total += np.where(running, r, 0.0)
+        running &= ~(te | tr)
+    envs.close()
+    return total.tolist()
+
+
+def save_run(trainer: Trainer, summary: dict[str, Any], out: str | Path) -> None:
+    """Write the run folder of a trained `trainer` and its `summary`."""
+    cfg, rms = trainer.cfg, trainer.obs_rms
+    with config.new_folder(Path(out)) as folder:
+        config.write_json(folder / "config.json", dataclasses.asdict(cfg))
+        config.write_rows(folder / "metrics.csv", trainer.metrics)
+        config.write_rows(folder / "evals.csv", trainer.evals)
+        names = ("global_step", "return", "length")
+        episodes = [dict(zip(names, e, strict=True)) for e in trainer.episodes]
+        config.write_rows(folder / "episodes.csv", episodes)
+        stats = None
+        if rms is not None:
+            stats = {"mean": torch.from_numpy(rms.mean),
+                     "var": torch.from_numpy(rms.var), "count": float(rms.count)}  # fmt: skip
+        model = {"model": trainer.agent.state_dict(), "obs_rms": stats}
+        torch.save({**model, "config": dataclasses.asdict(cfg)}, folder / "model.pt")
+        provenance = config.provenance()
+        config.write_json(
+            folder / "summary.json", {**summary, "provenance": provenance}
+        )
+
+
+def load_agent(run_dir: str | Path) -> tuple[Agent, Config, RunningMeanStd | None]:
+    """The trained agent of a run folder, its config and its observation
+    statistics (None without norm_obs)."""
+    from gmrl_lite import ppo
+
+    ckpt = torch.load(Path(run_dir) / "model.pt", weights_only=True)
+    names = {f.name for f in dataclasses.fields(ppo.Config)}
+    cfg = ppo.Config(**{k: v for k, v in ckpt["config"].items() if k in names})
+    envs, obs_rms = ppo.make_envs(cfg, 1)
+    agent = ppo.make_agent(cfg, envs)
+    agent.load_state_dict(ckpt["model"])
+    envs.close()
+    if obs_rms is not None:
+        stats = ckpt["obs_rms"]
+        obs_rms.mean, obs_rms.var = stats["mean"].numpy(), stats["var"].numpy()
+        obs_rms.count = stats["count"]
+    return agent, cfg, obs_rms
+
+
+def render_episode(
+    agent: Agent,
+    cfg: Config,
+    obs_rms: RunningMeanStd | None,
+    max_steps: int = 300,
+    seed: int = 0,
+    width: int = 320,
+    height: int = 240,
+) -> list[np.ndarray]:
+    """RGB frames of one greedy episode, at most `max_steps` + 1 (MuJoCo
+    renders headless through MUJOCO_GL=egl, or osmesa where EGL is missing)."""
+    from gmrl_lite import ppo
+
+    mujoco = "mujoco" in str(gym.spec(cfg.env_id).entry_point)
+    size = {"width": width, "height": height} if mujoco else {}
+    envs, _ = ppo.make_envs(cfg, 1, obs_rms, render_mode="rgb_array", **size)
+    obs, _ = envs.reset(seed=seed)
+    frames = [envs.render()[0]]
+    for _ in range(max_steps):
+        with torch.no_grad():
+            action = agent.get_action_and_value(torch.from_numpy(obs), greedy=True)[0]
+        obs, _, terminated, truncated, _ = envs.step(action.numpy())
+        frames.append(envs.render()[0])
+        if terminated[0] or truncated[0]:
+            break
+    envs.close()
+    return frames
