@@ -81,7 +81,7 @@ class Config(GMConfig):
     obs_scale: float = 1.0
     """multiply raw observations by this (1/255 for Atari RAM bytes)"""
     norm_reward: bool = False
-    """scale rewards by the running std of the discounted return (MuJoCo)"""
+    """divide rewards by the running std of the discounted return, reset at every episode end, as SB3's VecNormalize (Gymnasium's NormalizeReward resets it at terminations only)"""
     clip_reward: float = 10.0
     """clip normalised rewards to [-clip_reward, clip_reward]"""
     sign_reward: bool = False
@@ -325,13 +325,13 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.envs, self.obs_rms = make_envs(cfg, cfg.num_envs)
         self.agent = make_agent(cfg, self.envs)
-        named = list(self.agent.named_parameters())
-        self.optimizer = GMAdam(named, **cfg.optimizer_kwargs())
+        self.optimizer = GMAdam(list(self.agent.named_parameters()), **cfg.optimizer_kwargs())  # fmt: skip
         self.metrics, self.evals = [], []  # dicts: a row per iteration, per evaluation
         self.episodes: list[tuple[int, float, int]] = []  # (step, return, length)
         self.last_rollout: dict[str, np.ndarray] = {}
 
     def train(self) -> dict[str, Any]:
+        """Rollout, advantage, update, logging, `num_iterations` times; evaluate."""
         cfg, envs, agent, opt = self.cfg, self.envs, self.agent, self.optimizer
         T, N, params = cfg.num_steps, cfg.num_envs, list(agent.parameters())
         obs = torch.zeros((T, N, *envs.single_observation_space.shape))
@@ -342,6 +342,7 @@ class Trainer:
         next_valid, ep_ret, ep_len = np.ones(N, bool), np.zeros(N), np.zeros(N, int)
         ret, ret_rms, best, step = np.zeros(N), RMS(shape=()), -math.inf, 0
         start, next_eval = time.perf_counter(), cfg.eval_every
+        mean = lambda x: float(np.mean(x)) if x else math.nan  # noqa: E731
         for iteration in range(1, cfg.num_iterations + 1):
             frac = 1.0 - (iteration - 1) / cfg.num_iterations
             lr = cfg.learning_rate * (frac if cfg.anneal_lr else 1.0)
@@ -416,7 +417,6 @@ class Trainer:
             window = [e[1] for e in self.episodes[-100:]]  # -- logging: the paper's
             best = max(best, float(np.mean(window))) if window else best
             seconds = time.perf_counter() - start - self.eval_seconds
-            mean = lambda x: float(np.mean(x)) if x else math.nan  # noqa: E731
             self.metrics.append({
                 "iteration": iteration, "global_step": step, "time": seconds,
                 "sps": step / seconds, "episodes": len(finished),
@@ -471,7 +471,7 @@ def run(cfg: Config, out: str | Path | None = None,
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m gmrl_lite train ENV_ID ...`: train one run into a run folder."""
-    parser = argparse.ArgumentParser("python -m gmrl_lite train", description=__doc__.split("\n")[0])  # fmt: skip
+    parser = argparse.ArgumentParser("python -m gmrl_lite train", description="Train PPO, with or without GM.")  # fmt: skip
     parser.add_argument("env_id", help=f"a Gymnasium id such as {COURSE_ENVS[1]}")
     config.add_arguments(parser, Config, skip=("env_id",), unset=True)  # else: preset's
     add = parser.add_argument
@@ -496,5 +496,5 @@ def main(argv: list[str] | None = None) -> int:
 
     summary = run(cfg, out, progress=progress)
     keys = ("env_id", "method", "seed", "steps", "sps", "max_avg_return", "final_eval_return")  # fmt: skip
-    print(json.dumps({k: summary[k] for k in keys}), f"\nwrote {out}")
+    print(json.dumps({k: summary[k] for k in keys}), f"wrote {out}", sep="\n")
     return 0
