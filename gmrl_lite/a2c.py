@@ -49,6 +49,7 @@ from gmrl_lite.cell_records import (
     save,
 )
 from gmrl_lite.config import (
+    GMConfig,
     add_arguments,
     check_writable,
     from_arguments,
@@ -58,7 +59,7 @@ from gmrl_lite.config import (
 )
 from gmrl_lite.envs.cell_rules import N_ACTIONS, N_OBS
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
-from gmrl_lite.optim import GMAdam, GMConfig
+from gmrl_lite.optim import GMAdam
 
 PAPER_LR = {"wogm": 1e-3, "f-wgm": 2e-3, "u-wgm": 2e-3, "m-wgm": 2e-3, "am-wgm": 2e-3}
 PAPER_ETA_START = {"f-wgm": "first_success", "u-wgm": "first_success", "am-wgm": 1500}

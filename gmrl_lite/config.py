@@ -286,3 +286,48 @@ def check_writable(root: Path, folders: list[Path]) -> None:
         raise OSError(
             f"cannot write the run folder {root}: {err.strerror or err}"
         ) from None
+
+
+@dataclasses.dataclass
+class GMConfig:
+    """Gradient monitoring's settings in a trainer's config (GMAdam's
+    arguments): every trainer's config inherits them, so a GM setting added
+    here is a setting of every trainer and an option of its command line.
+    Defaults: the paper's PPO MuJoCo set (SPEC §2); a trainer whose paper set
+    differs redeclares those fields."""
+
+    method: str = "wogm"
+    """gradient monitoring: wogm (plain Adam), f-wgm, u-wgm, m-wgm or am-wgm"""
+    lam: float = 0.5
+    """λ, the learning factor of the mask threshold λμ"""
+    zeta: float = 0.99
+    """ζ, the masking momentum of M-WGM and AM-WGM"""
+    alpha: float = 0.05
+    """α, AM-WGM's change of λ at a schedule point"""
+    eta_start: int | str | None = 150
+    """first schedule point, in the trainer's iterations (PPO: rollouts), or first_success"""
+    eta_repeat: int = 50
+    """the trainer's iterations between schedule points"""
+    mask_init: float = 1.0
+    """initial value of the momentum matrix M_ζ"""
+    rule: str = "improvement"
+    """AM-WGM's rule for λ: improvement (sign-safe) or paper (the pseudo-code)"""
+    placement: str = "update"
+    """what the mask multiplies: update (Adam's u, the paper) or grad"""
+
+    def __post_init__(self) -> None:
+        """GMAdam's own range checks, on a dummy parameter (ValueError)."""
+        import torch
+
+        from gmrl_lite.optim import METHODS, GMAdam
+
+        require(self, {"method": (self.method in METHODS, f"one of {METHODS}")})
+        GMAdam([torch.zeros(1, requires_grad=True)], **self.optimizer_kwargs())
+
+    def gm_kwargs(self) -> dict[str, Any]:
+        """The GM settings, by name (GMAdam's keyword arguments)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(GMConfig)}
+
+    def optimizer_kwargs(self) -> dict[str, Any]:
+        """All of GMAdam's arguments (a trainer adds its learning rate, ...)."""
+        return self.gm_kwargs()

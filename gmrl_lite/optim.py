@@ -7,7 +7,6 @@ run and many (``runs=S``, see GMAdam); the arithmetic is torch's own
 from __future__ import annotations
 
 import copy
-import dataclasses
 import inspect
 from collections.abc import Iterable
 from typing import Any
@@ -342,9 +341,7 @@ class _GMBase(Optimizer):
         momentum matrix), `mean_momentum` (mean of M_ζ: the share of the
         update let through), `active_neurons`/`neurons` (rows with any M = 1;
         a row is an output neuron of a weight matrix, or one entry of a bias).
-        Also λ, η and the number of mask recomputations of each group, and
-        `active_momentum` and `mean_momentum` of the whole network (the
-        layers' shares weighted by their sizes).
+        Also λ, η and the number of mask recomputations of each group.
         """
         _check(0 <= run < self.runs, "run", f"in [0, {self.runs})", run)
         stats = {k: v[run].tolist() for k, v in self.layer_stats().items()}
@@ -370,16 +367,10 @@ class _GMBase(Optimizer):
             {"eta_start": st["start"], **{k: st[k] for k in keys}}
             for st in (g["gm_state"][run] for g in self.param_groups)
         ]
-        total = sum(L["numel"] for L in layers)
-        shares = {
-            k: sum(L[k] * L["numel"] for L in layers) / total if total else 0.0
-            for k in ("active_momentum", "mean_momentum")
-        }
         return {
             "lam": groups[0]["lam"],
             "eta": groups[0]["eta"],
             "update_abs_sum": sum(L["update_abs_sum"] for L in layers),
-            **shares,
             "groups": groups,
             "layers": layers,
         }
@@ -603,44 +594,3 @@ class GradientMonitor(_GMBase):
             torch._foreach_mul_(grads, effective)
         kept = torch._foreach_abs(grads)  # |M_eff ∘ g|, kept for the measurements
         return kept, None, [1.0] * len(params)
-
-
-@dataclasses.dataclass
-class GMConfig:
-    """Gradient monitoring's settings in a trainer's config (GMAdam's
-    arguments): every trainer's config inherits them, so a GM setting added
-    here is a setting of every trainer and an option of its command line.
-    Defaults: the paper's PPO MuJoCo set (SPEC §2); a trainer whose paper set
-    differs redeclares those fields."""
-
-    method: str = "wogm"
-    """gradient monitoring: wogm (plain Adam), f-wgm, u-wgm, m-wgm or am-wgm"""
-    lam: float = 0.5
-    """λ, the learning factor of the mask threshold λμ"""
-    zeta: float = 0.99
-    """ζ, the masking momentum of M-WGM and AM-WGM"""
-    alpha: float = 0.05
-    """α, AM-WGM's change of λ at a schedule point"""
-    eta_start: int | str | None = 150
-    """first schedule point, in the trainer's iterations (PPO: rollouts), or first_success"""
-    eta_repeat: int = 50
-    """the trainer's iterations between schedule points"""
-    mask_init: float = 1.0
-    """initial value of the momentum matrix M_ζ"""
-    rule: str = "improvement"
-    """AM-WGM's rule for λ: improvement (sign-safe) or paper (the pseudo-code)"""
-    placement: str = "update"
-    """what the mask multiplies: update (Adam's u, the paper) or grad"""
-
-    def __post_init__(self) -> None:
-        """GMAdam's own range checks, on a dummy parameter (ValueError)."""
-        _check(self.method in METHODS, "method", f"one of {METHODS}", self.method)
-        GMAdam([torch.zeros(1, requires_grad=True)], **self.optimizer_kwargs())
-
-    def gm_kwargs(self) -> dict[str, Any]:
-        """The GM settings, by name (GMAdam's keyword arguments)."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(GMConfig)}
-
-    def optimizer_kwargs(self) -> dict[str, Any]:
-        """All of GMAdam's arguments (a trainer adds its learning rate, ...)."""
-        return self.gm_kwargs()

@@ -34,7 +34,7 @@ from torch.nn import functional as F
 
 from gmrl_lite import config
 from gmrl_lite.envs import check_env_id
-from gmrl_lite.optim import GMAdam, GMConfig
+from gmrl_lite.optim import GMAdam
 from gmrl_lite.ppo_records import evaluate, load_agent, render_episode, save_run  # noqa: F401
 
 MUJOCO_ENVS = ("InvertedDoublePendulum-v5", "HalfCheetah-v5", "Ant-v5", "Humanoid-v5")
@@ -44,8 +44,6 @@ ATARI_ENVS = tuple(f"ALE/{g}-v5" for g in ("BattleZone", "Frostbite", "Gopher", 
 COURSE_ENVS = ("CartPole-v1", *MUJOCO_ENVS, *ATARI_ENVS)
 GM_METHODS = ("wogm", "m-wgm", "am-wgm")
 """The methods the paper runs with PPO (any of `gmrl_lite.METHODS` works)."""
-GM_MEASURES = ("lam", "active_momentum", "mean_momentum", "update_abs_sum")
-"""What `metrics` records of GMAdam's measurements after each update (GM methods)."""
 PRESETS = tomllib.loads(Path(__file__).with_name("ppo_presets.toml").read_text())
 """The published hyperparameter sets, per name (the data: ppo_presets.toml)."""
 AUTO_PRESETS: dict[str, str] = PRESETS.pop("auto")
@@ -53,7 +51,7 @@ AUTO_PRESETS: dict[str, str] = PRESETS.pop("auto")
 
 
 @dataclasses.dataclass
-class Config(GMConfig):
+class Config(config.GMConfig):
     """One PPO run: CleanRL's defaults (GM: GMConfig's); `make_config` adds a preset."""
 
     env_id: str = "CartPole-v1"
@@ -426,9 +424,11 @@ class Trainer:
                 "v_loss": v_loss.item(), "entropy": dist.entropy().mean().item(),
                 "approx_kl": kl, "clipfrac": float(clipfracs) / max(updates, 1),
                 "grad_norm": float(grad_norm), "updates": updates})  # fmt: skip
-            if cfg.method != "wogm":
+            if cfg.method != "wogm":  # λ, the shares of M_ζ (by size), Σ|update|
                 m = opt.measurements()
-                self.metrics[-1].update({k: m[k] for k in GM_MEASURES})
+                size = sum(la["numel"] for la in m["layers"])
+                share = {k: sum(la[k] * la["numel"] for la in m["layers"]) / size for k in ("active_momentum", "mean_momentum")}  # fmt: skip
+                self.metrics[-1].update(lam=m["lam"], **share, update_abs_sum=m["update_abs_sum"])  # fmt: skip
             if cfg.eval_every and step >= next_eval:
                 self.evaluate(step)
                 next_eval += cfg.eval_every * (1 + (step - next_eval) // cfg.eval_every)

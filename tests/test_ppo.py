@@ -277,7 +277,7 @@ def test_observations_are_normalised_clipped_and_frozen_for_evaluation():
 def test_one_gm_setting_reaches_both_trainers_and_their_command_lines(capsys):
     from gmrl_lite.a2c import A2CConfig
     from gmrl_lite.a2c import main as a2c_main
-    from gmrl_lite.optim import GMConfig
+    from gmrl_lite.config import GMConfig
 
     gm = [f.name for f in dataclasses.fields(GMConfig)]
     for config in (ppo.Config, A2CConfig):
