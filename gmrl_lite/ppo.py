@@ -459,11 +459,17 @@ class Trainer:
 
 
 def run(cfg: Config, out: str | Path | None = None,
-        progress: Callable[[dict], Any] | None = None) -> dict[str, Any]:  # fmt: skip
+        progress: bool | Callable[[dict], Any] | None = None) -> dict[str, Any]:  # fmt: skip
     """Train one run; with `out`, write its run folder (`ppo_records`).  The
-    summary is returned with the iterations' `metrics` and the `evals`."""
-    trainer = Trainer(cfg, progress=progress)
-    summary = trainer.train()
+    summary is returned with the iterations' `metrics` and the `evals`.
+    `progress`: a callable called with each iteration's row, or True for a
+    tqdm bar over the iterations."""
+    if progress is True:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=cfg.num_iterations, desc=f"{cfg.method} {cfg.env_id}", unit="it")  # fmt: skip
+        progress = lambda row: bar.set_postfix(avg_return=row["avg_return"], refresh=False) or bar.update()  # noqa: E731  # fmt: skip
+    summary = (trainer := Trainer(cfg, progress=progress or None)).train()
     if out is not None:
         save_run(trainer, summary, out)
     return {**summary, "metrics": trainer.metrics, "evals": trainer.evals}
@@ -478,7 +484,7 @@ def main(argv: list[str] | None = None) -> int:
     add("--steps", dest="total_timesteps", type=int, default=argparse.SUPPRESS)
     add("--out", type=Path, help="run folder (default: runs/<env>/<method>-s<seed>)")
     add("--force", action="store_true", help="overwrite a finished run folder")
-    add("--quiet", action="store_true", help="print only the summary")
+    add("--quiet", action="store_true", help="no progress bar, only the summary")
     args, fields = parser.parse_args(argv), [f.name for f in dataclasses.fields(Config)]
     try:
         cfg = make_config(**{k: v for k, v in vars(args).items() if k in fields})
@@ -488,13 +494,7 @@ def main(argv: list[str] | None = None) -> int:
     if (out / "summary.json").exists() and not args.force:
         parser.error(f"{out} holds a finished run; pass --force to overwrite it")
 
-    def progress(row: dict[str, Any]) -> None:
-        if not args.quiet and (row["iteration"] % 10 == 0 or row["iteration"] == cfg.num_iterations):  # fmt: skip
-            lam = f"  λ {row['lam']:.3f}" if "lam" in row else ""
-            print(f"step {row['global_step']:>9}  avg return {row['avg_return']:9.2f}  "
-                  f"sps {row['sps']:7.0f}{lam}", flush=True)  # fmt: skip
-
-    summary = run(cfg, out, progress=progress)
+    summary = run(cfg, out, progress=not args.quiet)
     keys = ("env_id", "method", "seed", "steps", "sps", "max_avg_return", "final_eval_return")  # fmt: skip
     print(json.dumps({k: summary[k] for k in keys}), f"wrote {out}", sep="\n")
     return 0

@@ -15,6 +15,8 @@
 
 from __future__ import annotations
 
+import ast
+import json
 import os
 import re
 import secrets
@@ -114,6 +116,38 @@ def prepare_notebooks(notebooks: list[Path], dest: Path) -> dict[str, Path]:
         )
         copies[nb.stem] = out.relative_to(dest)
     return copies
+
+
+# Calls that train (a2c.train, sweep.run_sweep, ppo.run): a cell making one
+# outside a def must show a progress bar, unless the call says progress=False.
+TRAINING_CALLS = {"train", "run_sweep", "ppo.run"}
+
+
+def training_cells(path: Path) -> list[int]:
+    """Indices, among the code cells of notebook `path`, of the cells that train."""
+    cells = [
+        c for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code"
+    ]
+
+    def trains(node: ast.AST) -> bool:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+            return False  # a definition trains only when called
+        if isinstance(node, ast.Call) and ast.unparse(node.func) in TRAINING_CALLS:
+            quiet = any(k.arg == "progress" and isinstance(k.value, ast.Constant)
+                        and k.value.value is False for k in node.keywords)  # fmt: skip
+            if not quiet:
+                return True
+        return any(trains(child) for child in ast.iter_child_nodes(node))
+
+    found = []
+    for i, cell in enumerate(cells):
+        source = "".join(cell["source"])
+        lines = [
+            ln for ln in source.splitlines() if not ln.lstrip().startswith(("%", "!"))
+        ]
+        if trains(ast.parse("\n".join(lines))):
+            found.append(i)
+    return found
 
 
 class LabServer:
@@ -305,6 +339,10 @@ class Notebook:
     def shown_errors(self) -> list[str]:
         return self.page.evaluate(_SHOWN_ERRORS)
 
+    def cells_with_progress(self) -> list[int]:
+        """Indices of the code cells whose output shows a tqdm bar (a progress widget)."""
+        return self.page.evaluate(_CELLS_WITH_PROGRESS)
+
     def screenshot(self, suffix: str) -> Path:
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         path = ARTIFACTS / f"{self.name}-{suffix}.png"
@@ -430,6 +468,13 @@ class Notebook:
         slug = re.sub(r"\W+", "-", description).strip("-")
         box.screenshot(path=str(ARTIFACTS / f"{self.name}-{slug}{index}-pressed.png"))
         return {"before": before, "after": after}
+
+
+# The code cells (in order) whose output area holds a progress widget: a
+# tqdm.notebook bar (tqdm.auto in a kernel with ipywidgets).
+_CELLS_WITH_PROGRESS = """() => Array.from(document.querySelectorAll('.jp-Notebook .jp-CodeCell'))
+  .map((cell, i) => cell.querySelector('.jp-OutputArea .widget-hprogress') ? i : -1)
+  .filter(i => i >= 0)"""
 
 
 # Marks a SliderExplorer's box once its status label has said "computing…"

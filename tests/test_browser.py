@@ -40,6 +40,7 @@ from browser_support import (
     chromium_or_skip,
     launch_browser,
     prepare_notebooks,
+    training_cells,
     write_notebook,
 )
 
@@ -149,6 +150,31 @@ def assert_pressed(name: str, index: int, pressed: dict) -> None:
     assert after["bar_width"] == "100%", after
 
 
+def assert_training_shows_progress(name: str, path: Path, notebook) -> None:
+    """Every code cell of notebook `path` that trains (`training_cells`) shows a bar."""
+    missing = sorted(set(training_cells(path)) - set(notebook.cells_with_progress()))
+    assert not missing, (
+        f"{name}: code cells {missing} (0-based, code cells only) train but show no "
+        "progress bar; pass progress=True (ppo.run) or leave a2c.train's default"
+    )
+
+
+PROGRESS_NB = [
+    ("markdown", "# self-test: cells that train show progress"),
+    (
+        "code",
+        "from tqdm.auto import tqdm\n"
+        "\n"
+        "def train(steps, progress=True):\n"
+        "    for _ in tqdm(range(steps), disable=not progress):\n"
+        "        pass",
+    ),
+    ("code", "train(3)"),
+    ("code", "result = {'quiet': train(3, progress=None)}"),
+    ("code", "train(3, progress=False)  # says so: not a training cell"),
+]
+
+
 @pytest.fixture(scope="module")
 def lab():
     """One JupyterLab server over copies of the notebooks with their CI budgets."""
@@ -167,6 +193,9 @@ def lab():
     ).relative_to(served)
     copies["selftest_error"] = write_notebook(
         selftest / "error.ipynb", ERROR_NB
+    ).relative_to(served)
+    copies["selftest_progress"] = write_notebook(
+        selftest / "progress.ipynb", PROGRESS_NB
     ).relative_to(served)
     copies["selftest_live"] = write_notebook(
         selftest / "live.ipynb", LIVE_NB
@@ -219,6 +248,9 @@ def test_notebook_runs_in_jupyterlab(lab, nb: Path):
         )
         assert summary["executed"] == summary["cells"], (
             f"{nb.name}: only {summary['executed']} of {summary['cells']} code cells ran"
+        )
+        assert_training_shows_progress(
+            nb.name, lab[0].root_dir / lab[2][nb.stem], notebook
         )
 
         sliders = notebook.sliders("λ")
@@ -311,5 +343,18 @@ def test_harness_sees_a_live_button_draw_and_one_line_when_not_ready(lab):
         assert early["after"]["images"] == [] and early["after"]["count"] is None
         notebook.screenshot("pressed")
         assert notebook.shown_errors() == []
+    finally:
+        _close(lab, notebook)
+
+
+def test_harness_sees_a_training_cell_without_progress(lab):
+    notebook, summary = _open_and_run(lab, "selftest_progress")
+    try:
+        assert summary["executed"] == summary["cells"] == 4
+        path = lab[0].root_dir / lab[2]["selftest_progress"]
+        assert training_cells(path) == [1, 2]
+        assert notebook.cells_with_progress() == [1]
+        with pytest.raises(AssertionError, match=r"code cells \[2\]"):
+            assert_training_shows_progress("selftest_progress", path, notebook)
     finally:
         _close(lab, notebook)
