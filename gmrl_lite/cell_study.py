@@ -13,6 +13,8 @@ see `a2c.compact`).  From them this module writes:
 - `table.csv`: per setting, IQM and 95 % bootstrap CI of the figures;
 - `claims.csv`: each detailed comparison, ours − other with a 95 % CI;
 - `reproduction.csv`: the paper's claims, each with its verdict.
+- with `--confounds`, into `data/robot_cell_confounds/`: `confounds.csv` (each
+  controlled comparison) and `reproduction.csv` (the claims at equal learning rates).
 """
 
 from __future__ import annotations
@@ -64,6 +66,7 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
                 "method": config["method"],
                 "lam": config["lam"],
                 "network": network,
+                "variant": variant(config),
                 "seed": config["seed"],
                 "seconds": r.seconds,
                 **{
@@ -112,13 +115,39 @@ def spike_ratio(
     return float(sum(ratios) / len(ratios)) if ratios else None
 
 
+def variant(config: dict) -> str:
+    """How a run's config departs from the study's settings (issue 20's
+    confounds), e.g. "lr=0.001 placement=grad"; "" for the study's own runs."""
+    from gmrl_lite.a2c import PAPER_LR
+
+    method, parts = config["method"], []
+    if config.get("lr") is not None and config["lr"] != PAPER_LR[method]:
+        parts.append(f"lr={config['lr']:g}")
+    if config.get("placement", "update") != "update" and method != "wogm":
+        parts.append(f"placement={config['placement']}")
+    if method == "am-wgm" and config.get("rule", "improvement") != "improvement":
+        parts.append(f"rule={config['rule']}")
+    if method == "am-wgm" and config.get("alpha", 0.001) != 0.001:
+        parts.append(f"α={config['alpha']:g}")
+    if method in ("m-wgm", "am-wgm") and config.get("mask_init", 1.0) != 1.0:
+        parts.append(f"M₀={config['mask_init']:g}")
+    if config.get("num_envs", 16) != 16:
+        parts.append(f"cells={config['num_envs']}")
+    if config.get("train_start", "random") != "random":
+        parts.append(f"start={config['train_start']}")
+    return " ".join(parts)
+
+
 def setting(row: pd.Series) -> str:
-    """A readable name of a run's setting: method, λ for the large network."""
-    if row["network"] == "10x10":
-        return row["method"]
-    return f"{row['method']} {row['network']}" + (
-        f" λ={row['lam']}" if row["method"] != "wogm" else ""
-    )
+    """A readable name of a run's setting: method, λ for the large network,
+    then its variant (if any)."""
+    name = row["method"]
+    if row["network"] != "10x10":
+        name = f"{row['method']} {row['network']}" + (
+            f" λ={row['lam']}" if row["method"] != "wogm" else ""
+        )
+    extra = row.get("variant", "")
+    return f"{name} {extra}" if isinstance(extra, str) and extra else name
 
 
 def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
@@ -129,14 +158,8 @@ def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
     summary = summary.copy()
     summary["setting"] = summary.apply(setting, axis=1)
     summary["converged"] = summary["train_converged_episode"].fillna(episodes_limit + 1)
-    figures = {
-        "converged": "episode the 100-episode training success rate first reached 0.9",
-        "train_first_success_episode": "first successful training episode",
-        "test_success_rate": "share of the 4000 test episodes that complete 20 + 20",
-        "test_reward_scara": "mean test reward per episode (each robot gets the team reward)",
-        "test_task_time_median": "median steps of the successful test episodes (optimum 83)",
-        "test_wp_per_episode": "work pieces delivered per test episode",
-    }
+    figures = ("converged", "train_first_success_episode", "test_success_rate",
+               "test_reward_scara", "test_task_time_median", "test_wp_per_episode")  # fmt: skip
     rows = []
     for name, group in summary.groupby("setting", sort=False):
         row: dict[str, object] = {"setting": name, "seeds": len(group)}
@@ -150,49 +173,53 @@ def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def claims(summary: pd.DataFrame) -> pd.DataFrame:
-    """The paper's robot-cell claims that a run's summary can judge, each as
-    (ours − other) with a 95 % bootstrap CI and P(improvement)."""
+def compare(
+    by: dict, claim: str, a: str, b: str, col: str, higher: bool
+) -> dict | None:
+    """Setting `a` against `b` (names in `by`: setting -> runs) on figure
+    `col`: mean of a − mean of b with a 95 % bootstrap CI, P(a better than b)
+    and the verdict on "a is better"; None if either has no value."""
+    if a not in by or b not in by:
+        return None
+    x, y = by[a][col].dropna().to_numpy(float), by[b][col].dropna().to_numpy(float)
+    if len(x) == 0 or len(y) == 0:
+        return None
+    lo, hi = difference_ci(x, y)
+    sign = 1 if higher else -1
+    return {
+        "claim": claim, "a": a, "b": b, "figure": col,
+        "difference": float(x.mean() - y.mean()), "ci_low": lo, "ci_high": hi,
+        "p_improvement": probability_of_improvement(sign * x, sign * y),
+        "verdict": verdict(lo, hi, better_is_higher=higher)
+        if min(len(x), len(y)) >= 2 else "too few seeds",
+    }  # fmt: skip
+
+
+def by_setting(summary: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """The runs of each setting (`setting`), with `converged` censored at 5001."""
     summary = summary.copy()
     summary["setting"] = summary.apply(setting, axis=1)
     summary["converged"] = summary["train_converged_episode"].fillna(5001)
-    by = {k: g for k, g in summary.groupby("setting")}
+    return {k: g for k, g in summary.groupby("setting")}
+
+
+def claims(summary: pd.DataFrame | dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The paper's robot-cell claims that a run's summary can judge, each as
+    (ours − other) with a 95 % bootstrap CI and P(improvement).  `summary`:
+    one row per run, or its runs by setting (`by_setting`)."""
+    by = summary if isinstance(summary, dict) else by_setting(summary)
     out = []
 
-    def compare(claim: str, a: str, b: str, col: str, higher: bool) -> None:
-        if a not in by or b not in by:
-            return
-        x, y = by[a][col].dropna().to_numpy(float), by[b][col].dropna().to_numpy(float)
-        if len(x) == 0 or len(y) == 0:
-            return
-        lo, hi = difference_ci(x, y)
-        p = (
-            probability_of_improvement(x, y)
-            if higher
-            else probability_of_improvement(-x, -y)
-        )
-        v = (
-            verdict(lo, hi, better_is_higher=higher)
-            if min(len(x), len(y)) >= 2
-            else "too few seeds"
-        )
-        out.append(
-            {
-                "claim": claim,
-                "a": a,
-                "b": b,
-                "figure": col,
-                "difference": float(x.mean() - y.mean()),
-                "ci_low": lo,
-                "ci_high": hi,
-                "p_improvement": p,
-                "verdict": v,
-            }
-        )
+    def compare_(claim: str, a: str, b: str, col: str, higher: bool) -> None:
+        row = compare(by, claim, a, b, col, higher)
+        if row is not None:
+            out.append(row)
 
     for m in METHODS[1:]:
-        compare(f"{m} converges faster than wogm", m, "wogm", "converged", higher=False)
-        compare(
+        compare_(
+            f"{m} converges faster than wogm", m, "wogm", "converged", higher=False
+        )
+        compare_(
             f"{m} collects more test reward than wogm",
             m,
             "wogm",
@@ -200,7 +227,7 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
             higher=True,
         )
     for m in ("f-wgm", "u-wgm", "m-wgm"):  # (against wogm: above)
-        compare(
+        compare_(
             f"am-wgm collects more test reward than {m}",
             "am-wgm",
             m,
@@ -208,7 +235,7 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
             higher=True,
         )
     for m in ("wogm", "f-wgm", "u-wgm", "am-wgm"):
-        compare(
+        compare_(
             f"m-wgm has a shorter test task time than {m}",
             "m-wgm",
             m,
@@ -216,7 +243,7 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
             higher=False,
         )
     for m in ("f-wgm", "u-wgm"):
-        compare(
+        compare_(
             f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)",
             m,
             "wogm",
@@ -227,14 +254,14 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
         ("wogm", "wogm", "wogm 20x20x20"),
         ("m-wgm λ=0.5", "m-wgm", "m-wgm 20x20x20 λ=0.5"),
     ):
-        compare(
+        compare_(
             f"{name} collects less test reward on 3×20 than on 2×10",
             small,
             big,
             "test_reward_scara",
             higher=True,
         )
-        compare(
+        compare_(
             f"{name} converges later on 3×20 than on 2×10",
             small,
             big,
@@ -243,7 +270,7 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
         )
     for lam in (0.5, 0.75):
         big = f"m-wgm 20x20x20 λ={lam}"
-        compare(
+        compare_(
             f"with 3×20, {big} collects more test reward than wogm 3×20",
             big,
             "wogm 20x20x20",
@@ -337,6 +364,118 @@ def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+# -- the confounds (issue 20): sweeps/robot_cell_confounds.toml ------------------
+
+CONFOUNDS_SPEC = ROOT / "sweeps" / "robot_cell_confounds.toml"
+CONFOUNDS_OUT = ROOT / "data" / "robot_cell_confounds"
+CONFOUND_FIGURES = (("converged", False), ("test_reward_scara", True),
+                    ("test_task_time_median", False))  # fmt: skip
+SIDE = {"reproduced": "a better", "contradicted": "b better",
+        "inconclusive": "no difference shown"}  # fmt: skip
+
+
+def confound_pairs() -> list[tuple[str, str, str]]:
+    """(question, a, b): each confound-controlled comparison of setting a with b."""
+    pairs = [("WOGM at GM's learning rate", "wogm lr=0.002", "wogm")]
+    for m in METHODS[1:]:
+        pairs += [("every method at lr 1e-3", f"{m} lr=0.001", "wogm"),
+                  ("every method at lr 2e-3", m, "wogm lr=0.002"),
+                  ("GM at half its learning rate", f"{m} lr=0.001", m)]  # fmt: skip
+    for m in ("f-wgm", "u-wgm", "m-wgm"):
+        pairs += [("mask on the gradient", f"{m} placement=grad", "wogm"),
+                  ("mask on the gradient", f"{m} placement=grad", m)]  # fmt: skip
+    for v in ("rule=paper", "α=0.05", "rule=paper α=0.05"):
+        pairs += [("AM-WGM's rule and α", f"am-wgm {v}", "wogm"),
+                  ("AM-WGM's rule and α", f"am-wgm {v}", "am-wgm")]  # fmt: skip
+    for m in ("m-wgm", "am-wgm"):
+        pairs += [("M_ζ starting at 0", f"{m} M₀=0", "wogm"),
+                  ("M_ζ starting at 0", f"{m} M₀=0", m)]  # fmt: skip
+    return pairs
+
+
+def confounds(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Each confound-controlled comparison on each headline figure: a − b
+    [95 % CI], P(a better) and which side the CI says is better."""
+    rows = []
+    for question, a, b in confound_pairs():
+        for col, higher in CONFOUND_FIGURES:
+            row = compare(by, question, a, b, col, higher)
+            if row is not None:
+                row["verdict"] = SIDE.get(row["verdict"], row["verdict"])
+                rows.append({"question": row.pop("claim"), **row})
+    return pd.DataFrame(rows)
+
+
+VIEWS = {  # the paper's claims judged again, each method's runs replaced by these
+    "every method at lr 1e-3": {m: f"{m} lr=0.001" for m in METHODS[1:]},
+    "every method at lr 2e-3": {"wogm": "wogm lr=0.002"},
+}
+PAPER_SAYS = {  # the paper's robot-cell claims (its section 5.1), in its words
+    "GM methods converge faster than WOGM": "all GM methods converge faster (fig:jssp_conv)",
+    "AM-WGM collects the most reward": "AM-WGM collects the most rewards (fig:rewards)",
+    "WOGM collects the least reward": "WOGM collects the least (fig:rewards)",
+    "M-WGM gives the best task time": "M-WGM provides the best task completion time (fig:task_time)",
+    "F-/U-WGM show gradient spikes at mask updates": "U-WGM's gradients spike where the mask is applied (fig:abs_grads)",
+    "a larger network (3×20) hurts WOGM": "WOGM collects considerably less with 3×20 (fig:nn_rew)",
+    "M-WGM beats WOGM on the larger network": "M-WGM's drop is substantially less (fig:nn_rew)",
+}  # fmt: skip
+
+
+def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Per claim of the paper: what it says, our verdict in the study's setting
+    (GM at twice WOGM's learning rate), the verdict with every method at one
+    learning rate (each of VIEWS, on the 2×10 network), and the verdict with
+    the learning rate controlled: the views' common verdict, or "depends on
+    the learning rate" when they disagree."""
+    ours = reproduction(claims(by)).set_index("claim")
+    table = pd.DataFrame({"claim": ours.index, "paper": [PAPER_SAYS[c] for c in ours.index],
+                          "ours": [f"{r.verdict} ({r.held}/{r.comparisons})" for r in ours.itertuples()]})  # fmt: skip
+    controlled = {c: [] for c in ours.index}
+    for name, swap in VIEWS.items():
+        runs = {m: by[swap.get(m, m)] for m in METHODS if swap.get(m, m) in by}
+        seen = (
+            reproduction(claims(runs)).set_index("claim")
+            if len(runs) == len(METHODS)
+            else None
+        )
+        cells = []
+        for c in ours.index:
+            r = None if seen is None or not seen.loc[c, "comparisons"] else seen.loc[c]
+            cells.append(
+                "not run" if r is None else f"{r.verdict} ({r.held}/{r.comparisons})"
+            )
+            if r is not None:
+                controlled[c].append(r.verdict)
+        table[name] = cells
+    table["verdict, learning rate controlled"] = [
+        "not controlled" if not v else v[0] if len(set(v)) == 1 else "depends on the learning rate"
+        for v in controlled.values()
+    ]  # fmt: skip
+    return table
+
+
+def all_runs() -> dict[str, pd.DataFrame]:
+    """The runs of the study and of the confound settings, by setting (from
+    the summary.csv each folder's report wrote)."""
+    frames = [pd.read_csv(root / "summary.csv", keep_default_na=True)
+              for root in (DEFAULT_OUT, CONFOUNDS_OUT) if (root / "summary.csv").exists()]  # fmt: skip
+    summary = pd.concat(frames, ignore_index=True)
+    summary["variant"] = summary["variant"].fillna("") if "variant" in summary else ""
+    return by_setting(summary)
+
+
+def write_confounds(episodes: int = 5000) -> pd.DataFrame:
+    """(Re)write CONFOUNDS_OUT's summary.csv, table.csv, confounds.csv and
+    reproduction.csv (the claims with the learning rate controlled)."""
+    summary = summary_frame(CONFOUNDS_OUT)
+    write_table(CONFOUNDS_OUT / "summary.csv", summary)
+    write_table(CONFOUNDS_OUT / "table.csv", report(summary, episodes))
+    by = all_runs()
+    write_table(CONFOUNDS_OUT / "confounds.csv", confounds(by))
+    write_table(CONFOUNDS_OUT / "reproduction.csv", controlled_reproduction(by))
+    return summary
+
+
 def write_report(root: Path = DEFAULT_OUT, episodes: int = 5000) -> pd.DataFrame:
     """(Re)write summary.csv, table.csv, claims.csv and reproduction.csv of
     the study in `root` from its finished runs; returns the summary."""
@@ -391,6 +530,31 @@ def markdown(root: Path = DEFAULT_OUT) -> str:
     return "\n".join(lines) + "\n"
 
 
+def confounds_markdown() -> str:
+    """The README's tables of the confounds: the paper's claims with the
+    learning rate controlled, and each controlled comparison (a − b [CI])."""
+    table = pd.read_csv(CONFOUNDS_OUT / "reproduction.csv")
+    lines = [
+        "| " + " | ".join(table.columns) + " |",
+        "|" + " --- |" * len(table.columns),
+    ]
+    lines += [
+        "| " + " | ".join(map(str, r)) + " |" for r in table.itertuples(index=False)
+    ]
+    pairs = pd.read_csv(CONFOUNDS_OUT / "confounds.csv")
+    seeds = {k: len(g) for k, g in all_runs().items()}
+    head = ["question", "a", "b", *(f for f, _ in CONFOUND_FIGURES)]
+    lines += ["", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for (q, a, b), g in pairs.groupby(["question", "a", "b"], sort=False):
+        cells = [q, f"{a} ({seeds.get(a, 0)})", f"{b} ({seeds.get(b, 0)})"]
+        for f, _ in CONFOUND_FIGURES:
+            r = g[g.figure == f]
+            cells.append("" if r.empty else f"{_num(r.difference.iloc[0])} [{_num(r.ci_low.iloc[0])}, "
+                         f"{_num(r.ci_high.iloc[0])}] {r.verdict.iloc[0]}")  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """`python -m gmrl_lite study robot-cell [--workers N] [--report-only]`."""
     from gmrl_lite.sweep import Spec, run_sweep
@@ -406,19 +570,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--markdown", action="store_true",
                         help="print the README's tables of the committed study")  # fmt: skip
+    parser.add_argument("--confounds", action="store_true",
+                        help="the confound settings (sweeps/robot_cell_confounds.toml) instead")  # fmt: skip
     args = parser.parse_args(argv)
     if args.markdown:
-        print(markdown(ROOT / Spec.from_file(SPEC).out), end="")
+        print(confounds_markdown() if args.confounds else markdown(), end="")
+        return 0
+    if args.confounds and args.report_only:
+        write_confounds()
+        print(f"{CONFOUNDS_OUT / 'reproduction.csv'}")
         return 0
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
-    spec = Spec.from_file(SPEC)
+    spec = Spec.from_file(CONFOUNDS_SPEC if args.confounds else SPEC)
     spec.out = ROOT / spec.out
     if not args.report_only:
         command = ["python", "-m", "gmrl_lite", "study", "robot-cell", *(argv or [])]
         run_sweep(
             spec, workers=args.workers, progress=not args.no_progress, command=command
         )
+    if args.confounds:
+        write_confounds()
+        print(f"{CONFOUNDS_OUT / 'reproduction.csv'}")
+        return 0
     summary = write_report(spec.out, spec.base.get("episodes", 5000))
     print(f"{len(summary)} runs: {spec.out / 'reproduction.csv'}")
     return 0

@@ -117,3 +117,87 @@ def test_the_readme_shows_the_committed_study():
     lines = cell_study.markdown().splitlines()
     missing = [line for line in lines if line and line not in readme]
     assert len(lines) > 10 and not missing, missing[:3]
+
+
+def test_a_variant_names_how_a_run_departs_from_the_study():
+    from gmrl_lite.cell_study import variant
+
+    base = dict(method="m-wgm", lr=None, placement="update", rule="improvement",
+                alpha=0.001, mask_init=1.0, num_envs=16, train_start="random")  # fmt: skip
+    assert variant(base) == ""
+    assert variant({**base, "lr": 2e-3}) == ""  # the paper's GM rate, spelled out
+    assert (
+        variant({**base, "lr": 1e-3, "placement": "grad"}) == "lr=0.001 placement=grad"
+    )
+    assert variant({**base, "mask_init": 0.0}) == "M₀=0"
+    assert variant({**base, "rule": "paper"}) == ""  # M-WGM has no rule for λ
+    am = {**base, "method": "am-wgm", "rule": "paper", "alpha": 0.05}
+    assert variant(am) == "rule=paper α=0.05"
+    assert variant({**base, "method": "wogm", "lr": 2e-3}) == "lr=0.002"
+    assert (
+        variant({**base, "num_envs": 1, "train_start": "empty"})
+        == "cells=1 start=empty"
+    )
+
+
+def _runs(means: dict[str, float], seeds: int = 12, spread: float = 10.0) -> dict:
+    """Synthetic runs by setting: `converged` around each setting's mean
+    (the other figures alike), seeds with a small fixed spread."""
+    offsets = np.linspace(-spread, spread, seeds)
+    return {
+        name: pd.DataFrame(
+            {
+                "converged": m + offsets,
+                "test_reward_scara": -m + offsets,
+                "test_task_time_median": m + offsets,
+                "spike_ratio": np.nan,
+            }
+        )  # fmt: skip
+        for name, m in means.items()
+    }
+
+
+def test_controlled_verdicts_judge_each_claim_at_equal_learning_rates():
+    from gmrl_lite.cell_study import METHODS, confounds, controlled_reproduction
+
+    # GM converges faster than WOGM only through its doubled learning rate:
+    # at 2e-3 and at 1e-3 every method converges alike
+    means = {"wogm": 2000.0, **{m: 1000.0 for m in METHODS[1:]}}
+    means |= {"wogm lr=0.002": 1000.0, **{f"{m} lr=0.001": 2000.0 for m in METHODS[1:]}}
+    table = controlled_reproduction(_runs(means)).set_index("claim")
+    row = table.loc["GM methods converge faster than WOGM"]
+    assert row["ours"] == "reproduced (4/4)"
+    assert row["every method at lr 1e-3"] == "not reproduced (0/4)"
+    assert row["every method at lr 2e-3"] == "not reproduced (0/4)"
+    assert row["verdict, learning rate controlled"] == "not reproduced"
+    assert (
+        table.loc["a larger network (3×20) hurts WOGM", "every method at lr 1e-3"]
+        == "not run"
+    )
+    assert (
+        table.loc[
+            "a larger network (3×20) hurts WOGM", "verdict, learning rate controlled"
+        ]
+        == "not controlled"
+    )
+
+    # GM faster at 2e-3 only: the verdict depends on the learning rate
+    means |= {"wogm lr=0.002": 2000.0}
+    row = controlled_reproduction(_runs(means)).set_index("claim").loc[
+        "GM methods converge faster than WOGM"]  # fmt: skip
+    assert row["every method at lr 2e-3"] == "reproduced (4/4)"
+    assert row["verdict, learning rate controlled"] == "depends on the learning rate"
+
+    pairs = confounds(_runs(means))
+    lr = pairs[
+        (pairs.question == "every method at lr 1e-3") & (pairs.figure == "converged")
+    ]
+    assert len(lr) == 4 and (lr.b == "wogm").all()
+    assert (lr.verdict == "no difference shown").all()  # 2000 against 2000
+    half = pairs[
+        (pairs.question == "GM at half its learning rate")
+        & (pairs.figure == "converged")
+    ]
+    assert (half.verdict == "b better").all()  # lr 1e-3 converges 1000 episodes later
+    assert set(pairs.question) == {"WOGM at GM's learning rate", "every method at lr 1e-3",
+                                   "every method at lr 2e-3", "GM at half its learning rate"}  # fmt: skip
