@@ -98,7 +98,10 @@ class A2CConfig(GMConfig):
     alpha: float = 0.001
     """α, AM-WGM's change of λ (the paper's robot cell: 0.001)"""
     eta_start: int | str | None = None
-    """first schedule point in episodes, or first_success; None: 1500 AM-WGM, first_success F-/U-WGM"""
+    """first schedule point in episodes; or first_success, the first success of an episode
+    that started empty (the paper's meaning), or first_any_success, of any start, exploring
+    starts included (this project's reading before issue 18); None: 1500 AM-WGM,
+    first_success F-/U-WGM"""
     eta_repeat: int = 1000
     """episodes between schedule points"""
     reward_scale: float = 0.01
@@ -150,13 +153,17 @@ class A2CConfig(GMConfig):
 
     def optimizer_kwargs(self) -> dict[str, Any]:
         """GMAdam's arguments, with the paper's per-method defaults filled in."""
-        return {
-            **self.gm_kwargs(),
-            "lr": self.lr if self.lr is not None else PAPER_LR[self.method],
-            "eta_start": self.eta_start
-            if self.eta_start is not None
-            else PAPER_ETA_START.get(self.method, 0),
-        }
+        start = (
+            PAPER_ETA_START.get(self.method, 0)
+            if self.eta_start is None
+            else self.eta_start
+        )
+        if (
+            start == "first_any_success"
+        ):  # which successes count is the trainer's concern
+            start = "first_success"
+        lr = self.lr if self.lr is not None else PAPER_LR[self.method]
+        return {**self.gm_kwargs(), "lr": lr, "eta_start": start}
 
 
 class BatchedLinear(nn.Module):
@@ -314,7 +321,8 @@ def train(
                 ok = log.add(
                     "train", info, js, runs, index, ep_reward[js], ep_start[js]
                 )
-                ok = ok & ~ep_start[js].any(1)  # first_success counts empty starts only
+                if c.eta_start != "first_any_success":  # count empty starts only
+                    ok = ok & ~ep_start[js].any(1)
                 steps = info["steps"][js]
                 mean_reward = ep_reward[js] / steps[:, None]
                 for k in range(rank.max() + 1):  # a run's episodes in order

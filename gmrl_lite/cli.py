@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     study = sub.add_parser("study", help="run a full study and store it under data/")
     study.add_argument(
         "name",
-        choices=["robot-cell", *_modules("gmrl_lite.studies")],
+        choices=["robot-cell", "robot-cell-confounds", *_modules("gmrl_lite.studies")],
         help="which study",
     )
     sub.add_parser("sweep", help="run a hyperparameter sweep from a spec file")
@@ -62,8 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.env == "robot-cell":
             return _run("gmrl_lite.a2c", extra)
         return _run("gmrl_lite.ppo", [args.env, *extra])
-    if args.command == "study" and args.name == "robot-cell":
-        return _run("gmrl_lite.cell_study", [*args.rest, *rest])
+    if args.command == "study" and args.name.startswith("robot-cell"):
+        module = (
+            "cell_confounds" if args.name == "robot-cell-confounds" else "cell_study"
+        )
+        return _run(f"gmrl_lite.{module}", [*args.rest, *rest])
     if args.command == "study":
         return _run(
             f"gmrl_lite.studies.{args.name.replace('-', '_')}", [*args.rest, *rest]

@@ -149,6 +149,18 @@ def test_first_success_counts_only_episodes_that_start_empty(monkeypatch):
         lucky += int((ep.success & ~empty).any())
     assert lucky  # a success from an exploring start, which did not count
 
+    # first_any_success: the first success of any start counts (the old reading)
+    config = A2CConfig(method="f-wgm", block=tuple(range(4)), eta_start="first_any_success", **TINY)  # fmt: skip
+    assert config.optimizer_kwargs()["eta_start"] == "first_success"
+    earlier = 0
+    for r in train(config, progress=False):
+        ep = r.episodes[r.episodes.phase == "train"].reset_index(drop=True)
+        first = ep.episode[ep.success]
+        assert r.schedule["start"] == (int(first.iloc[0]) if len(first) else None)
+        empty = (ep.start_wp1 == 0) & (ep.start_wp2 == 0)
+        earlier += int(len(first) > 0 and not empty[first.index[0]])
+    assert earlier  # some run started its schedule at a success from an exploring start
+
 
 def test_frozen_weights_are_tested_and_saved():
     results = train(A2CConfig(method="m-wgm", block=(0, 1), **TINY), progress=False)

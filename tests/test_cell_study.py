@@ -158,7 +158,7 @@ def _runs(means: dict[str, float], seeds: int = 12, spread: float = 10.0) -> dic
 
 
 def test_controlled_verdicts_judge_each_claim_at_equal_learning_rates():
-    from gmrl_lite.cell_study import METHODS, confounds, controlled_reproduction
+    from gmrl_lite.cell_confounds import METHODS, confounds, controlled_reproduction
 
     # GM converges faster than WOGM only through its doubled learning rate:
     # at 2e-3 and at 1e-3 every method converges alike
