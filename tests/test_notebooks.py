@@ -84,6 +84,18 @@ def test_notebook_is_stripped_and_parameterised(nb: Path):
     assert tagged == [1], (
         f"{nb.name}: the parameters cell must come right after the title"
     )
+    # papermill reads every parameter (a comment it cannot parse hides one)
+    import ast
+
+    from papermill.inspection import inspect_notebook
+
+    source = "".join(cells[1]["source"])
+    assigned = [t.id for node in ast.parse(source).body if isinstance(node, ast.Assign)
+                for t in node.targets if isinstance(t, ast.Name)]  # fmt: skip
+    assert list(inspect_notebook(str(nb))) == assigned, (
+        f"{nb.name}: papermill cannot read some parameters of {assigned}; "
+        "keep '=' and ';' out of their comments"
+    )
 
 
 def shown_clutter(executed: dict) -> list[str]:

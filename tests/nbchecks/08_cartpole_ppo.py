@@ -1,6 +1,7 @@
 """Checks for notebooks/08_cartpole_ppo.ipynb."""
 
 PARAMETERS = {"STEPS": 2048, "SEED": 1, "LAM": 0.5, "ZETA": 0.99, "WIDGET_STEPS": 512}
+MINIMAL = {"STEPS": 256, "WIDGET_STEPS": 256}  # one PPO iteration: it must still run
 BAD_PARAMETERS = {"ZETA": 1.0}
 BAD_MESSAGE = "parameter ZETA must be in"
 

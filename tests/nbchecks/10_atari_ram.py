@@ -7,6 +7,7 @@ PARAMETERS = {
     "NUM_STEPS": 16,
     "MAX_FRAMES": 600,
 }
+MINIMAL = {"STEPS": 64, "NUM_STEPS": 4, "MAX_FRAMES": 100}  # the smallest budget
 BAD_PARAMETERS = {"GAME": "ALE/Pong-v5"}
 BAD_MESSAGE = "parameter GAME must be one of"
 
