@@ -37,3 +37,15 @@ def check(records: dict) -> None:
         "contradicted",
         "not tested",
     }
+    # the same claims with the learning rate controlled (data/robot_cell_confounds)
+    controlled = records["controlled"]
+    assert list(controlled) == list(verdicts)
+    assert set(controlled.values()) <= {
+        "reproduced",
+        "partly",
+        "not reproduced",
+        "contradicted",
+        "not tested",
+        "not controlled",
+        "depends on the learning rate",
+    }
