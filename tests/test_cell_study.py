@@ -201,3 +201,14 @@ def test_controlled_verdicts_judge_each_claim_at_equal_learning_rates():
     assert (half.verdict == "b better").all()  # lr 1e-3 converges 1000 episodes later
     assert set(pairs.question) == {"WOGM at GM's learning rate", "every method at lr 1e-3",
                                    "every method at lr 2e-3", "GM at half its learning rate"}  # fmt: skip
+
+
+def test_the_readme_shows_the_committed_confounds():
+    """The README's confounds tables are what `study robot-cell-confounds
+    --markdown` renders from data/robot_cell_confounds, line for line."""
+    from gmrl_lite.cell_confounds import confounds_markdown
+
+    readme = (cell_study.ROOT / "README.md").read_text()
+    lines = confounds_markdown().splitlines()
+    missing = [line for line in lines if line and line not in readme]
+    assert len(lines) > 10 and not missing, missing[:3]
