@@ -42,7 +42,8 @@ the rest, and every result exists exactly once.  Runs go to local processes
 (one torch thread each) or, with `--executor dask://host:port`, to a Dask
 distributed scheduler (the workers need not share the file system).
 `OUT/results.csv` (one row per run: the swept fields, then the metrics)
-and `OUT/curves.csv` (learning curves by key) are rebuilt from the run
+and `OUT/curves.csv` (learning curves by key; PPO: also the evaluations, rows
+with `eval_return`) are rebuilt from the run
 files and are the committed record (`runs/` is a git-ignored cache): a run
 already in `results.csv` counts as finished and keeps its row, so rerunning a
 committed sweep, or killing that rerun, loses nothing.  `OUT/PROVENANCE.json`
@@ -527,7 +528,11 @@ def _run_ppo(config: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any
     summary = ppo.run(cfg)
     keep = ("global_step", "avg_return", "episode_return", "lam", "update_abs_sum")
     curve = [{k: row[k] for k in keep if k in row} for row in summary.pop("metrics")]
-    summary.pop("evals", None)
+    # the evaluations as curve rows of their own: global_step, eval_return
+    curve += [
+        {"global_step": e["global_step"], "eval_return": e["eval_return"]}
+        for e in summary.pop("evals", [])
+    ]
     return _flat(summary), json.loads(json.dumps(curve))
 
 
