@@ -6,7 +6,7 @@ dispatches, so a command's options live beside the code they drive:
     train robot-cell ...   gmrl_lite.a2c           (the two-robot A2C)
     train ENV_ID ...       gmrl_lite.ppo           (PPO on Gymnasium envs)
     study robot-cell ...   gmrl_lite.cell_study    (the paper's robot-cell study)
-    study NAME ...         gmrl_lite.studies.NAME  (a PPO study into data/)
+    study NAME ...         gmrl_lite.sweep         (a PPO study: sweeps/STUDIES[NAME])
     sweep SPEC ...         gmrl_lite.sweep         (a hyperparameter sweep)
     bench NAME ...         gmrl_lite.bench.NAME    (a benchmark)
 """
@@ -17,6 +17,18 @@ import argparse
 import importlib
 import pkgutil
 import sys
+from pathlib import Path
+
+SWEEPS = Path(__file__).resolve().parents[1] / "sweeps"
+STUDIES = {
+    "cartpole": "cartpole_study.toml",
+    "mujoco-small": "mujoco_small.toml",
+    "mujoco-issue": "mujoco_issue.toml",
+    "mujoco-paper": "mujoco_paper.toml",
+    "atari-small": "atari_small.toml",
+    "atari-paper": "atari_paper.toml",
+}
+"""`study NAME`: a short name for `sweep sweeps/<spec>` (robot-cell: cell_study)."""
 
 
 def _modules(package: str) -> list[str]:
@@ -46,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     study = sub.add_parser("study", help="run a full study and store it under data/")
     study.add_argument(
         "name",
-        choices=["robot-cell", *_modules("gmrl_lite.studies")],
+        choices=["robot-cell", *STUDIES],
         help="which study",
     )
     sub.add_parser("sweep", help="run a hyperparameter sweep from a spec file")
@@ -65,9 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "study" and args.name == "robot-cell":
         return _run("gmrl_lite.cell_study", [*args.rest, *rest])
     if args.command == "study":
-        return _run(
-            f"gmrl_lite.studies.{args.name.replace('-', '_')}", [*args.rest, *rest]
-        )
+        spec = SWEEPS / STUDIES[args.name]
+        return _run("gmrl_lite.sweep", [str(spec), *args.rest, *rest])
     if args.command == "sweep":
         return _run("gmrl_lite.sweep", rest)
     return _run(f"gmrl_lite.bench.{args.name.replace('-', '_')}", [*args.rest, *rest])

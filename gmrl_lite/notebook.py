@@ -1,5 +1,6 @@
-"""Small helpers the notebooks share: recording values for the tests, and
-checking the `parameters` cell so that a bad value stops with a clear message.
+"""Small helpers the notebooks share: recording values for the tests,
+checking the `parameters` cell so that a bad value stops with a clear message,
+and rendered frames as an inline GIF.
 
 `record(name, value)` displays the value under a private MIME type only (no
 text/plain), so JupyterLab shows nothing: the student never sees it.  Papermill
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -97,3 +98,24 @@ def show(fig: Any) -> None:
 
     display(fig)
     plt.close(fig)
+
+
+def frames_to_gif(frames: Sequence[Any], fps: int = 20) -> bytes:
+    """Frames (H×W×3 uint8 arrays) as an animated GIF, for inline display
+    (Pillow: no ffmpeg needed)."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    images = [Image.fromarray(np.asarray(f, np.uint8)) for f in frames]
+    buffer = io.BytesIO()
+    images[0].save(
+        buffer,
+        format="GIF",
+        save_all=True,
+        append_images=images[1:],
+        duration=int(1000 / fps),
+        loop=0,
+    )
+    return buffer.getvalue()

@@ -452,6 +452,9 @@ def test_ppo_sweep_on_cartpole(tmp_path):
     assert table.final_eval_return.notna().all()
     curves = pd.read_csv(spec.out / "curves.csv")
     assert {"global_step", "avg_return"} <= set(curves.columns)
+    # the evaluations are curve rows of their own: one final evaluation a run
+    evals = curves.dropna(subset=["eval_return"])
+    assert sorted(evals.key) == sorted(table.key)
     bad = Spec.from_dict({**spec.__dict__, "grid": [{"clip_coef": [-0.2]}]})
     with pytest.raises(SpecError, match="clip_coef"):
         plan(bad)

@@ -249,6 +249,11 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # -- what the cell looks like now
     @property
+    def state_index(self) -> int | None:
+        """The cell's state: its row in `tables` (None before the first reset)."""
+        return self._state
+
+    @property
     def occupancy(self) -> tuple[int, int, int]:
         """(S1, S2, S3): 0 empty, 1 WP1, 2 WP2."""
         return decode_occupancy(int(self.tables.occupancy[self._state]))

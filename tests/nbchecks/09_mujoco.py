@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from gmrl_lite.ppo_studies import read_csv
+from gmrl_lite.results import read
 
 DATA = Path(__file__).resolve().parents[2] / "data"
 
@@ -30,7 +30,7 @@ def check(records: dict) -> None:
     assert records["explorer_renders"] == 1
     # every committed run of each study is in its table (none: no folder)
     for key, name in (("study_runs", "mujoco"), ("study_runs_issue", "mujoco-issue")):
-        summary = DATA / name / "summary.csv"
-        expected = len(read_csv(summary)) if summary.exists() else 0
+        folder = DATA / name
+        expected = len(read(folder)[0]) if (folder / "results.csv").exists() else 0
         assert records[key] == expected, (key, records[key], expected)
     assert abs(records["paper_percent_change_idp_am"] - 10.3) < 0.05

@@ -1,0 +1,31 @@
+"""The SB3 bench's contract (`python -m gmrl_lite bench ppo`)."""
+
+from __future__ import annotations
+
+import pytest
+
+
+def test_bench_ppo_quick_prints_the_ratio_last(capsys):
+    pytest.importorskip("stable_baselines3")
+    from gmrl_lite.bench import ppo as bench
+
+    code = bench.main(["--quick", "--sets", "cartpole", "--seeds", "1"])
+    assert code == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-1].startswith("ppo_sps_vs_sb3=")
+    assert float(lines[-1].split("=")[1]) > 0
+    assert any("gm_overhead" in line for line in lines)
+
+
+def test_bench_sb3_kwargs_mirror_the_config():
+    pytest.importorskip("stable_baselines3")
+    from gmrl_lite import ppo
+    from gmrl_lite.bench.ppo import sb3_kwargs
+
+    cfg = ppo.make_config(env_id="CartPole-v1", preset="sb3-cartpole")
+    kw = sb3_kwargs(cfg)
+    assert (kw["n_steps"], kw["batch_size"], kw["n_epochs"]) == (32, 256, 20)
+    assert (kw["gamma"], kw["gae_lambda"], kw["clip_range_vf"]) == (0.98, 0.8, None)
+    assert kw["learning_rate"](0.5) == pytest.approx(5e-4)  # lin_1e-3
+    assert kw["clip_range"](0.5) == pytest.approx(0.1)  # lin_0.2
+    assert kw["policy_kwargs"]["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
