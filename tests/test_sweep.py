@@ -455,6 +455,13 @@ def test_ppo_sweep_on_cartpole(tmp_path):
     # the evaluations are curve rows of their own: one final evaluation a run
     evals = curves.dropna(subset=["eval_return"])
     assert sorted(evals.key) == sorted(table.key)
+    # and the results reader aggregates a fresh PPO sweep like a converted study
+    from gmrl_lite import results
+
+    assert results.table(table).set_index("method").n.to_dict() == {
+        "m-wgm": 1,
+        "wogm": 1,
+    }
     bad = Spec.from_dict({**spec.__dict__, "grid": [{"clip_coef": [-0.2]}]})
     with pytest.raises(SpecError, match="clip_coef"):
         plan(bad)
