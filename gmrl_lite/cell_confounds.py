@@ -18,7 +18,7 @@ folders this module writes, into data/robot_cell_confounds/:
 
 from __future__ import annotations
 
-import argparse
+from pathlib import Path
 
 import pandas as pd
 
@@ -32,6 +32,7 @@ from gmrl_lite.cell_study import (
     num,
     report,
     reproduction,
+    study_cli,
     summary_frame,
 )
 from gmrl_lite.config import write_table
@@ -182,28 +183,11 @@ def confounds_markdown() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """`python -m gmrl_lite study robot-cell-confounds [--workers N] [--report-only] [--markdown]`."""
-    from gmrl_lite.sweep import Spec, run_sweep
+    """`python -m gmrl_lite study robot-cell-confounds ...` (see `cell_study.study_cli`)."""
 
-    parser = argparse.ArgumentParser(
-        prog="python -m gmrl_lite study robot-cell-confounds",
-        description=__doc__.split("\n")[0],
-    )
-    parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")  # fmt: skip
-    parser.add_argument("--report-only", action="store_true", help="only rewrite the tables from the finished runs")  # fmt: skip
-    parser.add_argument("--markdown", action="store_true", help="print the README's tables")  # fmt: skip
-    parser.add_argument("--no-progress", action="store_true")
-    args = parser.parse_args(argv)
-    if args.markdown:
-        print(confounds_markdown(), end="")
-        return 0
-    if args.workers is not None and args.workers < 1:
-        parser.error(f"--workers must be >= 1, got {args.workers}")
-    if not args.report_only:
-        spec = Spec.from_file(CONFOUNDS_SPEC)
-        spec.out = ROOT / spec.out
-        command = ["python", "-m", "gmrl_lite", "study", "robot-cell-confounds", *(argv or [])]  # fmt: skip
-        run_sweep(spec, workers=args.workers, progress=not args.no_progress, command=command)  # fmt: skip
-    write_confounds()
-    print(CONFOUNDS_OUT / "reproduction.csv")
-    return 0
+    def write() -> Path:
+        write_confounds()
+        return CONFOUNDS_OUT / "reproduction.csv"
+
+    about = __doc__.split("\n")[0]
+    return study_cli(argv, "robot-cell-confounds", CONFOUNDS_SPEC, write, confounds_markdown, about)  # fmt: skip

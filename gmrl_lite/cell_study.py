@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -420,34 +421,38 @@ def markdown(root: Path = DEFAULT_OUT) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    """`python -m gmrl_lite study robot-cell [--workers N] [--report-only]`."""
+def study_cli(argv: list[str] | None, name: str, spec_path: Path,
+              write: Callable[[], Path], tables: Callable[[], str], about: str) -> int:  # fmt: skip
+    """`python -m gmrl_lite study NAME [--workers N] [--report-only] [--markdown]`:
+    run (or resume) the sweep spec at `spec_path`, then `write()` its report
+    tables; `--markdown` prints `tables()`, the README's tables."""
     from gmrl_lite.sweep import Spec, run_sweep
 
-    parser = argparse.ArgumentParser(
-        prog="python -m gmrl_lite study robot-cell", description=__doc__.split("\n")[0]
-    )
-    parser.add_argument(
-        "--workers", type=int, default=None, help="local processes (default: all cores)"
-    )
-    parser.add_argument("--report-only", action="store_true",
-                        help="only rewrite the report tables from the finished runs")  # fmt: skip
+    parser = argparse.ArgumentParser(prog=f"python -m gmrl_lite study {name}", description=about)  # fmt: skip
+    parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")  # fmt: skip
+    parser.add_argument("--report-only", action="store_true", help="only rewrite the report tables from the finished runs")  # fmt: skip
+    parser.add_argument("--markdown", action="store_true", help="print the README's tables of the committed runs")  # fmt: skip
     parser.add_argument("--no-progress", action="store_true")
-    parser.add_argument("--markdown", action="store_true",
-                        help="print the README's tables of the committed study")  # fmt: skip
     args = parser.parse_args(argv)
     if args.markdown:
-        print(markdown(), end="")
+        print(tables(), end="")
         return 0
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
-    spec = Spec.from_file(SPEC)
-    spec.out = ROOT / spec.out
     if not args.report_only:
-        command = ["python", "-m", "gmrl_lite", "study", "robot-cell", *(argv or [])]
-        run_sweep(
-            spec, workers=args.workers, progress=not args.no_progress, command=command
-        )
-    summary = write_report(spec.out, spec.base.get("episodes", 5000))
-    print(f"{len(summary)} runs: {spec.out / 'reproduction.csv'}")
+        spec = Spec.from_file(spec_path)
+        spec.out = ROOT / spec.out
+        command = ["python", "-m", "gmrl_lite", "study", name, *(argv or [])]
+        run_sweep(spec, workers=args.workers, progress=not args.no_progress, command=command)  # fmt: skip
+    print(write())
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m gmrl_lite study robot-cell ...` (see `study_cli`)."""
+
+    def write() -> Path:
+        write_report(DEFAULT_OUT)
+        return DEFAULT_OUT / "reproduction.csv"
+
+    return study_cli(argv, "robot-cell", SPEC, write, markdown, __doc__.split("\n")[0])

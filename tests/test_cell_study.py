@@ -37,7 +37,9 @@ def test_the_study_has_the_papers_runs():
 def test_the_report_follows_from_the_finished_runs(tmp_path):
     spec = Spec.from_file(cell_study.SPEC)
     spec.out, spec.seeds, spec.seed_block = tmp_path, [0], 1
-    spec.base = dict(episodes=12, test_episodes=4, test_num_envs=2)  # 16 cells: no variant
+    spec.base = dict(
+        episodes=12, test_episodes=4, test_num_envs=2
+    )  # 16 cells: no variant
     run_sweep(spec, workers=2, progress=False)
     summary = cell_study.write_report(tmp_path, episodes=12)
     assert len(summary) == 8 and summary.key.is_unique

@@ -15,7 +15,12 @@ PARAMETERS = {
     "WIDGET_STEPS": 128,
     "NUM_STEPS": 256,
 }
-MINIMAL = {"STEPS": 64, "VIDEO_STEPS": 1, "WIDGET_STEPS": 64, "NUM_STEPS": 8}  # the smallest budget
+MINIMAL = {
+    "STEPS": 64,
+    "VIDEO_STEPS": 1,
+    "WIDGET_STEPS": 64,
+    "NUM_STEPS": 8,
+}  # the smallest budget
 BAD_PARAMETERS = {"VIDEO_STEPS": 0}
 BAD_MESSAGE = "parameter VIDEO_STEPS must be in"
 
