@@ -1,9 +1,15 @@
 """A robot-cell run's records: the episodes of a batch of runs as they end,
-their tables, the headline figures, and what a run folder stores."""
+their tables, the headline figures, and what a run folder stores.
+
+A run folder's tables are read back with `read_table` (it restores the
+columns a compact folder leaves out); `compact_run` rewrites a run of the
+older, larger form into the compact one (scripts/compact_cell_runs.py)."""
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -114,7 +120,10 @@ class EpisodeLog:
                 episodes,
                 update_table([u for u in self.updates if u[2] == s]),
                 layer_table([row for row in self.layer_rows if row[2] == s], names),
-                summarize(episodes, optimum),
+                {**summarize(episodes, optimum), **schedule_figures(
+                    episodes, episode_updates(update_table(
+                        [u for u in self.updates if u[2] == s])),
+                    configs[s].eta_repeat, configs[s].episodes)},
                 dict(self.opt.run_state(2 * s)),
                 {robot: {k: w[i] for k, w in networks[s].items()}
                  for i, robot in enumerate(ROBOTS)},
@@ -224,32 +233,162 @@ def summarize(episodes: pd.DataFrame, optimum: int | None = None) -> dict[str, A
     return out
 
 
-def compact(result: RunResult, bin_episodes: int = 50) -> dict[str, pd.DataFrame]:
-    """The tables a run folder stores (about 130 KB for 5000 + 4000
-    episodes): every episode, in small types; per training episode and robot
-    the mean and max Σ|M∘u| of its updates (float16: three digits); per
-    `bin_episodes` episodes, robot and layer the mean layer measurements."""
-    ep = result.episodes.astype(
-        {c: "int16" for c in EPISODE_COLUMNS[2:5] + EPISODE_COLUMNS[7:11]}
-    )
-    ep = ep.astype({"episode": "int32", "reward_scara": "float32",
-                    "reward_six_axis": "float32", "lam_scara": "float32",
-                    "lam_six_axis": "float32"})  # fmt: skip
-    updates = (
-        result.updates.groupby(["episode", "robot"], sort=True)
+EMPTY_START = ["phase", "episode", "success", "start_wp1", "start_wp2"]
+"""The episode columns `first_empty_start_success` reads."""
+UPDATE_BIN = 5
+"""Training episodes per row of a compact updates table."""
+
+
+def episode_updates(updates: pd.DataFrame) -> pd.DataFrame:
+    """Per training episode (episodes done) and robot: the mean and max
+    Σ|M∘u| of its updates (float16: three digits), the form run folders
+    stored before they were compacted."""
+    return (
+        updates.groupby(["episode", "robot"], sort=True)
         .update_abs_sum.agg(update_abs_sum="mean", update_abs_max="max")
         .reset_index()
         .astype({"update_abs_sum": "float32", "update_abs_max": "float32"})
         .astype({"update_abs_sum": "float16", "update_abs_max": "float16"})
     )
+
+
+def coarse_updates(per_episode: pd.DataFrame, bin: int = UPDATE_BIN) -> pd.DataFrame:
+    """`episode_updates` per `bin` episodes and robot: the mean of the means
+    and the max of the maxima; `episode` is the bin's right edge (0 stays 0,
+    1..5 -> 5, ...), so bins of any multiple of `bin` (stats.bin_edges) hold
+    the same episodes as before.  Coarse tables stay coarse when coarsened."""
+    d = per_episode.assign(episode=-(-per_episode.episode // bin) * bin)
+    d = d.astype({"update_abs_sum": "float32", "update_abs_max": "float32"})
+    out = d.groupby(["episode", "robot"], sort=True).agg(
+        update_abs_sum=("update_abs_sum", "mean"),
+        update_abs_max=("update_abs_max", "max"),
+    )
+    return out.reset_index().astype(
+        {"update_abs_sum": "float16", "update_abs_max": "float16"}
+    )
+
+
+def first_empty_start_success(episodes: pd.DataFrame) -> int | None:
+    """The first training episode that succeeded from an empty start (where
+    the schedule of eta_start="first_success" starts), None if none did."""
+    ep = episodes[episodes.phase == "train"]
+    empty = ep.success & (ep.start_wp1 == 0) & (ep.start_wp2 == 0)
+    return int(ep.episode[empty].min()) if empty.any() else None
+
+
+def spike_ratio(
+    updates: pd.DataFrame,
+    first_success: int | None,
+    eta_repeat: int = 1000,
+    episodes: int = 5000,
+    before: int = 100,
+    after: int = 20,
+) -> float | None:
+    """How much Σ|M∘u| jumps at the schedule's recomputations: at each point
+    p = first success + k·η_repeat (k ≥ 1; at k = 0 the first mask only
+    switches on), the largest update in the `after` episodes from p over the
+    median update of the `before` episodes up to p, averaged over points.
+    For WOGM the same points are a control: no mask changes there.
+    `updates`: per episode (`episode_updates`), not a coarse table."""
+    if first_success is None or pd.isna(first_success):
+        return None
+    by_episode = updates.groupby("episode").agg(
+        typical=("update_abs_sum", "mean"), peak=("update_abs_max", "max")
+    )
+    ratios = []
+    point = int(first_success) + eta_repeat
+    while point + after <= episodes:
+        typical = by_episode.typical.loc[point - before : point - 1].median()
+        peak = by_episode.peak.loc[point : point + after].max()
+        if typical > 0:
+            ratios.append(float(peak / typical))
+        point += eta_repeat
+    return float(sum(ratios) / len(ratios)) if ratios else None
+
+
+def schedule_figures(
+    episodes: pd.DataFrame, per_episode: pd.DataFrame, eta_repeat: int, total: int
+) -> dict[str, Any]:
+    """The figures a run's summary stores because its compact tables no
+    longer give them: the first success from an empty start and the spike
+    ratio there (from the full episodes and `episode_updates`)."""
+    start = first_empty_start_success(episodes)
+    return {
+        "first_empty_start_success": start,
+        "spike_ratio": spike_ratio(per_episode, start, eta_repeat, total),
+    }
+
+
+def compact_episodes(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Every episode in small types; `reward_six_axis` is left out when it
+    equals `reward_scara` in every row (a shared reward; `read_table`
+    restores it)."""
+    ep = episodes.astype(
+        {c: "int16" for c in EPISODE_COLUMNS[2:5] + EPISODE_COLUMNS[7:11]}
+    )
+    ep = ep.astype({"episode": "int32", "reward_scara": "float32",
+                    "reward_six_axis": "float32", "lam_scara": "float32",
+                    "lam_six_axis": "float32"})  # fmt: skip
+    if ep.reward_six_axis.equals(ep.reward_scara):
+        ep = ep.drop(columns="reward_six_axis")
+    return ep
+
+
+def read_table(
+    folder: Path, name: str, columns: list[str] | None = None
+) -> pd.DataFrame:
+    """Table `name` (episodes, updates, layers) of the run folder `folder`,
+    with the columns a compact folder leaves out restored: `reward_six_axis`
+    as a copy of `reward_scara`.  Every reader of run tables goes through it."""
+    import pyarrow.parquet as pq
+
+    path = Path(folder) / f"{name}.parquet"
+    if name != "episodes":
+        return pd.read_parquet(path, columns=columns)
+    stored = set(pq.read_schema(path).names)
+    want = list(columns) if columns is not None else None
+    restore = "reward_six_axis" not in stored and (
+        want is None or "reward_six_axis" in want
+    )
+    if restore and want is not None:
+        want = [c for c in want if c != "reward_six_axis"]
+        if "reward_scara" not in want:
+            want.append("reward_scara")
+    ep = pd.read_parquet(path, columns=want)
+    if restore:
+        ep.insert(ep.columns.get_loc("reward_scara") + 1, "reward_six_axis",
+                  ep.reward_scara.copy())  # fmt: skip
+        if columns is not None:
+            ep = ep[list(columns)]
+    return ep
+
+
+def compact(result: RunResult, bin_episodes: int = 50) -> dict[str, pd.DataFrame]:
+    """The tables a run folder stores (about 80 KB for 5000 + 4000
+    episodes): every episode, in small types (`compact_episodes`); per
+    UPDATE_BIN training episodes and robot the mean and max Σ|M∘u| of its
+    updates (`coarse_updates`, float16: three digits); per `bin_episodes`
+    episodes, robot and layer the mean layer measurements."""
+    ep = compact_episodes(result.episodes)
+    updates = coarse_updates(episode_updates(result.updates))
     la = result.layers.assign(
         episode_bin=result.layers.episode // bin_episodes * bin_episodes,
         active_neuron_share=result.layers.active_neurons / result.layers.neurons,
     )
     cols = ["active_mask", "mean_momentum", "active_neuron_share", "update_abs_sum"]
     layers = la.groupby(["episode_bin", "robot", "layer"], sort=True)[cols].mean()
-    return {"episodes": ep, "updates": updates, "layers": layers.reset_index().astype(
-        dict.fromkeys(cols, "float32"))}  # fmt: skip
+    return {
+        "episodes": ep,
+        "updates": updates,
+        "layers": compact_layers(layers.reset_index()),
+    }
+
+
+def compact_layers(layers: pd.DataFrame) -> pd.DataFrame:
+    """The layer table in small types: the shares (in [0, 1]) as float16
+    (three digits), Σ|M∘u| as float32 (it spans 1e-42 to 1e3)."""
+    return layers.astype({"active_mask": "float16", "mean_momentum": "float16",
+                          "active_neuron_share": "float16", "update_abs_sum": "float32"})  # fmt: skip
 
 
 def write_tables(result: RunResult, out: Path) -> None:
@@ -270,3 +409,62 @@ def save(
     write_atomic(out / "networks.pt", to_bytes(result.networks))
     write_json(out / "summary.json",
                {**result.summary, "seconds": seconds, "provenance": provenance(command)})  # fmt: skip
+
+
+def round_figures(rows: list[dict[str, Any]], digits: int = 6) -> list[dict[str, Any]]:
+    """Curve rows with every float to `digits` significant digits (a run
+    file's curve: ints, None and strings kept); rounding again changes nothing."""
+
+    def r(x: Any) -> Any:
+        if isinstance(x, float) and math.isfinite(x) and x != 0:
+            return float(f"{x:.{digits}g}")
+        return x
+
+    return [{k: r(v) for k, v in row.items()} for row in rows]
+
+
+def _is_coarse(updates: pd.DataFrame) -> bool:
+    return bool((updates.episode % UPDATE_BIN == 0).all())
+
+
+def compact_run(runs: Path, key: str) -> bool:
+    """Rewrite the sweep's stored run `key` in `runs` (runs/<key>.json and
+    runs/<key>/*.parquet) in the compact form: first, from the full old
+    tables, the `schedule_figures` into the JSON's summary (and its curve
+    rounded, `round_figures`, one row a line), then episodes without a
+    duplicate `reward_six_axis`, `coarse_updates` and `compact_layers`; each
+    file written atomically.
+    Idempotent: returns whether anything changed."""
+    path, folder = Path(runs) / f"{key}.json", Path(runs) / key
+    data = json.loads(path.read_text())
+    summary, changed = data["summary"], False
+    updates = pd.read_parquet(folder / "updates.parquet")
+    if not {"first_empty_start_success", "spike_ratio"} <= set(summary):
+        if _is_coarse(updates):
+            raise ValueError(f"{folder}: coarse updates but no figures in {path.name}")
+        episodes = read_table(folder, "episodes", EMPTY_START)
+        config = data["config"]
+        summary.update(schedule_figures(
+            episodes, updates, config["eta_repeat"], config["episodes"]))  # fmt: skip
+        changed = True
+    curve = round_figures(data.get("curve", []))
+    if curve != data.get("curve", []):
+        data["curve"], changed = curve, True
+    if changed:
+        write_json(path, data, rows="curve")
+    import pyarrow.parquet as pq
+
+    if "reward_six_axis" in pq.read_schema(folder / "episodes.parquet").names:
+        stored = pd.read_parquet(folder / "episodes.parquet")
+        ep = compact_episodes(stored)
+        if "reward_six_axis" not in ep:
+            write_table(folder / "episodes.parquet", ep)
+            changed = True
+    if not _is_coarse(updates):
+        write_table(folder / "updates.parquet", coarse_updates(updates))
+        changed = True
+    layers = pd.read_parquet(folder / "layers.parquet")
+    if (layers.dtypes != compact_layers(layers).dtypes).any():
+        write_table(folder / "layers.parquet", compact_layers(layers))
+        changed = True
+    return changed

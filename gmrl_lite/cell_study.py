@@ -6,7 +6,7 @@ M- and AM-WGM on the paper's 2×10 network, and the robustness runs on a
 3×20 network, 30 seeds each, 5000 training + 4000 test episodes), run by
 the sweep engine into `data/robot_cell/` (results.csv, curves.csv and per
 run `runs/<key>.json` and `runs/<key>/{episodes,updates,layers}.parquet`,
-see `a2c.compact`).  From them this module writes:
+see `cell_records.compact`; read them with `cell_records.read_table`).  From them this module writes:
 
 - `summary.csv`: one row per run (group, setting, seed, headline figures,
   spike ratio);
@@ -26,6 +26,12 @@ from pathlib import Path
 
 import pandas as pd
 
+from gmrl_lite.cell_records import (
+    EMPTY_START,
+    first_empty_start_success,
+    read_table,
+    spike_ratio,
+)
 from gmrl_lite.config import write_table
 from gmrl_lite.stats import (
     bootstrap_ci,
@@ -39,27 +45,36 @@ ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "sweeps" / "robot_cell_study.toml"
 DEFAULT_OUT = ROOT / "data" / "robot_cell"
 METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
-EMPTY_START = ["phase", "episode", "success", "start_wp1", "start_wp2"]
 
 
 def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
     """One row per finished run of the study in `root`: key, group, method,
     λ, network, seed, seconds, the train_* and test_* figures, the first
     successful episode that started empty (where F-/U-WGM's schedule starts)
-    and the spike ratio at the schedule points from it."""
+    and the spike ratio at the schedule points from it (as the run's file
+    stores them, else computed from its tables, which then hold every
+    training episode: the form before `cell_records.compact_run`)."""
     from gmrl_lite.sweep import load
 
     results, _ = load(root)
     rows = []
     for _, r in results.iterrows():
-        config = json.loads((root / "runs" / f"{r.key}.json").read_text())["config"]
+        run = json.loads((root / "runs" / f"{r.key}.json").read_text())
+        config, stored = run["config"], run["summary"]
         network = "x".join(map(str, config["body"]))
         tables = root / "runs" / r.key
-        ep = pd.read_parquet(tables / "episodes.parquet", columns=EMPTY_START)
-        ep = ep[ep.phase == "train"]
-        empty = ep.success & (ep.start_wp1 == 0) & (ep.start_wp2 == 0)
-        # eta_start="first_success": the first success from an empty start
-        start = int(ep.episode[empty].min()) if empty.any() else None
+        if {"first_empty_start_success", "spike_ratio"} <= set(stored):
+            start, spikes = stored["first_empty_start_success"], stored["spike_ratio"]
+        else:
+            start = first_empty_start_success(
+                read_table(tables, "episodes", EMPTY_START)
+            )
+            spikes = spike_ratio(
+                read_table(tables, "updates"),
+                start,
+                config["eta_repeat"],
+                config["episodes"],
+            )
         rows.append(
             {
                 "key": r.key,
@@ -76,44 +91,10 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
                     if k.startswith(("train_", "test_"))
                 },
                 "first_empty_start_success": start,
-                "spike_ratio": spike_ratio(
-                    pd.read_parquet(tables / "updates.parquet"),
-                    start,
-                    config["eta_repeat"],
-                    config["episodes"],
-                ),
+                "spike_ratio": spikes,
             }
         )
     return pd.DataFrame(rows)
-
-
-def spike_ratio(
-    updates: pd.DataFrame,
-    first_success: int | None,
-    eta_repeat: int = 1000,
-    episodes: int = 5000,
-    before: int = 100,
-    after: int = 20,
-) -> float | None:
-    """How much Σ|M∘u| jumps at the schedule's recomputations: at each point
-    p = first success + k·η_repeat (k ≥ 1; at k = 0 the first mask only
-    switches on), the largest update in the `after` episodes from p over the
-    median update of the `before` episodes up to p, averaged over points.
-    For WOGM the same points are a control: no mask changes there."""
-    if first_success is None or pd.isna(first_success):
-        return None
-    by_episode = updates.groupby("episode").agg(
-        typical=("update_abs_sum", "mean"), peak=("update_abs_max", "max")
-    )
-    ratios = []
-    point = int(first_success) + eta_repeat
-    while point + after <= episodes:
-        typical = by_episode.typical.loc[point - before : point - 1].median()
-        peak = by_episode.peak.loc[point : point + after].max()
-        if typical > 0:
-            ratios.append(float(peak / typical))
-        point += eta_repeat
-    return float(sum(ratios) / len(ratios)) if ratios else None
 
 
 def variant(config: dict) -> str:

@@ -139,9 +139,22 @@ def write_atomic(path: Path, data: bytes | str) -> None:
         raise
 
 
-def write_json(path: Path, obj: Any) -> None:
-    """Atomically write `obj` as indented JSON."""
-    write_atomic(path, json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+def write_json(path: Path, obj: Any, rows: str | None = None) -> None:
+    """Atomically write `obj` as indented JSON; with `rows`, the list of
+    dicts obj[rows] (a run's curve) one dict a line."""
+    write_atomic(path, dumps_json(obj, rows) + "\n")
+
+
+def dumps_json(obj: Any, rows: str | None = None) -> str:
+    """`obj` as indented JSON, keys sorted; with `rows`, each dict of the
+    list obj[rows] on one line (about 30 % shorter for a run's curve)."""
+    if rows is None or not isinstance(obj.get(rows), list):
+        return json.dumps(obj, indent=2, sort_keys=True, default=str)
+    mark = f"\0{rows}"
+    text = json.dumps({**obj, rows: mark}, indent=2, sort_keys=True, default=str)
+    lines = [json.dumps(r, sort_keys=True, default=str) for r in obj[rows]]
+    body = "[\n" + ",\n".join("    " + line for line in lines) + "\n  ]"
+    return text.replace(json.dumps(mark), body if lines else "[]", 1)
 
 
 def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
@@ -164,10 +177,8 @@ def write_table(path: Path, df: Any) -> None:
         if path.suffix == ".parquet":  # zstd; integers delta-, floats byte-split
             kinds = {c: df[c].dtype.kind for c in df.columns}
             encoding = {c: "DELTA_BINARY_PACKED" for c, k in kinds.items() if k in "iu"}
-            wide = [
-                c for c, k in kinds.items() if k == "f" and df[c].dtype.itemsize > 2
-            ]
-            encoding.update(dict.fromkeys(wide, "BYTE_STREAM_SPLIT"))
+            floats = [c for c, k in kinds.items() if k == "f"]  # float16 too
+            encoding.update(dict.fromkeys(floats, "BYTE_STREAM_SPLIT"))
             df.to_parquet(
                 tmp,
                 index=False,

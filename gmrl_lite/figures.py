@@ -25,6 +25,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from gmrl_lite.cell_records import read_table
 from gmrl_lite.cell_study import DEFAULT_OUT, METHODS, setting
 from gmrl_lite.envs.optimal import optimal_task_time
 from gmrl_lite.plots import (
@@ -58,8 +59,8 @@ class Study:
     def _table(self, name: str) -> pd.DataFrame:
         parts = []
         for key in self.summary.key:
-            path = self.root / "runs" / key / f"{name}.parquet"
-            parts.append(pd.read_parquet(path).assign(key=key))
+            table = read_table(self.root / "runs" / key, name)
+            parts.append(table.assign(key=key))
         table = pd.concat(parts, ignore_index=True)
         half = [c for c in table.columns if table[c].dtype == np.float16]
         table = table.astype(dict.fromkeys(half, "float64"))  # stored in 16 bits
@@ -73,7 +74,8 @@ class Study:
 
     @cached_property
     def updates(self) -> pd.DataFrame:
-        """Per training episode and robot: mean and max Σ|M∘u| of its updates."""
+        """Per 5 training episodes (`episode`: the bin's end; a run of the
+        older form: per episode) and robot: mean and max Σ|M∘u| of the updates."""
         return self._table("updates")
 
     @cached_property

@@ -481,7 +481,10 @@ def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def robot_cell_curve(result: Any, bin_episodes: int = 50) -> list[dict[str, Any]]:
     """Per `bin_episodes` training episodes: reward, success rate, task
-    time, λ and Σ|M∘u| (mean and max over the bin's updates)."""
+    time, λ and Σ|M∘u| (mean and max over the bin's updates), floats to 6
+    significant digits."""
+    from gmrl_lite.cell_records import round_figures
+
     ep = result.episodes[result.episodes.phase == "train"].copy()
     ep["episode_bin"] = (ep.episode - 1) // bin_episodes * bin_episodes + bin_episodes
     curve = ep.groupby("episode_bin").agg(
@@ -498,7 +501,7 @@ def robot_cell_curve(result: Any, bin_episodes: int = 50) -> list[dict[str, Any]
         update_abs_sum="mean", update_abs_max="max"
     )
     curve = curve.join(grads, how="left").reset_index()
-    return json.loads(curve.to_json(orient="records"))
+    return round_figures(json.loads(curve.to_json(orient="records")))
 
 
 def _run_a2c(
@@ -704,6 +707,7 @@ def run_sweep(
                                 **result,
                                 "provenance": provenance,
                             },
+                            rows="curve" if spec.trainer == "robot-cell" else None,
                         )
                         made += 1
                         bar.update(1)

@@ -14,7 +14,14 @@ import torch
 from scipy import stats
 
 from gmrl_lite.a2c import A2CConfig, ActorCritic, nstep_returns, train
-from gmrl_lite.cell_records import EPISODE_COLUMNS, save
+from gmrl_lite.cell_records import (
+    EPISODE_COLUMNS,
+    episode_updates,
+    first_empty_start_success,
+    read_table,
+    save,
+    spike_ratio,
+)
 from gmrl_lite.config import parse_seeds
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 
@@ -267,8 +274,21 @@ def test_run_folder(tmp_path):
     assert torch.equal(
         nets["scara"]["body.0.weight"], result.networks["scara"]["body.0.weight"]
     )
-    episodes = pd.read_parquet(out / "episodes.parquet")
+    # a shared reward: stored once, restored as a copy by read_table
+    assert "reward_six_axis" not in pd.read_parquet(out / "episodes.parquet")
+    episodes = read_table(out, "episodes")
     pd.testing.assert_frame_equal(episodes, result.episodes, check_dtype=False)
+    assert read_table(out, "episodes", ["reward_six_axis"]).columns.tolist() == [
+        "reward_six_axis"
+    ]
+    # the schedule figures, from the full tables, in the summary
+    start = first_empty_start_success(result.episodes)
+    assert summary["first_empty_start_success"] == start
+    assert summary["spike_ratio"] == spike_ratio(
+        episode_updates(result.updates), start, result.config.eta_repeat, 24
+    )
+    updates = read_table(out, "updates")  # per 5 training episodes
+    assert (updates.episode % 5 == 0).all()
     size = sum(p.stat().st_size for p in out.iterdir())
     assert size < 100_000
 

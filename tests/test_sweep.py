@@ -20,6 +20,7 @@ import pandas as pd
 import psutil
 import pytest
 
+from gmrl_lite.cell_records import read_table
 from gmrl_lite.sweep import Spec, SpecError, plan, run_sweep, write_tables
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -255,7 +256,7 @@ def test_a_seed_block_runs_at_once_keeps_tables_and_resumes_whole(tmp_path):
     files = run_files(spec.out)
     for key in table.key:
         folder = spec.out / "runs" / key
-        episodes = pd.read_parquet(folder / "episodes.parquet")
+        episodes = read_table(folder, "episodes")
         assert len(episodes) == TINY["episodes"] + TINY["test_episodes"]
         assert {p.name for p in folder.iterdir()} == {
             "episodes.parquet", "updates.parquet", "layers.parquet"
