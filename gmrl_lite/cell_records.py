@@ -364,11 +364,11 @@ def read_table(
 
 
 def compact(result: RunResult, bin_episodes: int = 50) -> dict[str, pd.DataFrame]:
-    """The tables a run folder stores (about 80 KB for 5000 + 4000
+    """The tables a run folder stores (about 100 KB for 5000 + 4000
     episodes): every episode, in small types (`compact_episodes`); per
     UPDATE_BIN training episodes and robot the mean and max Σ|M∘u| of its
     updates (`coarse_updates`, float16: three digits); per `bin_episodes`
-    episodes, robot and layer the mean layer measurements."""
+    episodes, robot and layer the mean layer measurements (`compact_layers`)."""
     ep = compact_episodes(result.episodes)
     updates = coarse_updates(episode_updates(result.updates))
     la = result.layers.assign(

@@ -1,5 +1,5 @@
 """Rewrite the committed robot-cell runs in the compact form (issue 18
-item 7, issue 20 item 3): about 100 KB per run instead of ~175 KB.
+item 7, issue 20 item 3): about 126 KB per run by `du` instead of ~184 KB.
 
     PYTHONPATH=. python scripts/compact_cell_runs.py [STUDY_FOLDER ...]
 
@@ -10,11 +10,13 @@ item 7, issue 20 item 3): about 100 KB per run instead of ~175 KB.
    spike ratio are computed from the full old tables (every training
    episode) and stored in the JSON's summary (`first_empty_start_success`,
    `spike_ratio`: what `cell_study.summary_frame` derived from them), and
-   the JSON's curve is rounded to 6 significant digits;
+   the JSON's curve is rounded to 6 significant digits, one row a line;
 2. episodes.parquet loses `reward_six_axis` where it equals `reward_scara`
    in every row (a shared reward; `cell_records.read_table` restores it);
 3. updates.parquet is coarsened to 5-episode bins (mean of the means, max
-   of the maxima).
+   of the maxima);
+4. layers.parquet stores its shares (active_mask, mean_momentum,
+   active_neuron_share, all in [0, 1]) as float16.
 
 Every file is written atomically, and a run already compact is left as it
 is, so running the script again (or on a folder of which a part is new)
