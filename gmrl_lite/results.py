@@ -1,59 +1,66 @@
-"""One reader for the results of a sweep folder (`python -m gmrl_lite sweep`):
-select runs, aggregate them per env and method with `gmrl_lite.stats`, and
-judge the paper's claims in the robot cell's vocabulary (`stats.verdict`:
+"""The one reader of sweep results (`python -m gmrl_lite sweep`): select runs
+by their fields and aggregate them with `gmrl_lite.stats`, for the sliders,
+the figures and the notebooks.
+
+`read` gives a folder's runs and curves; `table`, `percent_change` and
+`verdicts` aggregate them per env and method (the PPO studies: sweeps/
+cartpole_study.toml, mujoco_*.toml, atari_*.toml, and the tables converted
+from the old study runner in data/cartpole/, data/mujoco/, data/mujoco-issue/,
+data/atari/), judged in the robot cell's vocabulary (`stats.verdict`:
 reproduced / contradicted / inconclusive).
 
-The PPO studies (sweeps/cartpole_study.toml, mujoco_*.toml, atari_*.toml)
-and the tables converted from the old study runner (data/cartpole/,
-data/mujoco/, data/mujoco-issue/, data/atari/) share this format, so the
-notebooks read every one of them the same way.  The paper's MuJoCo table and
-Atari claims live here, once.
+`load_grid("robot_cell")` reads a committed grid (`data/sweeps/<name>/`, what
+`python -m gmrl_lite sweep sweeps/robot_cell_grid.toml` made): the sliders
+pick a point by field values (`method="m-wgm", lam=0.5, zeta=0.99`) and see
+its seeds' learning curves at once, with no training.  A field not given
+takes the value the runs of that method share (the config default), so the
+WOGM baseline is simply `method="wogm"`.  Curves are the IQM over seeds with a
+95 % bootstrap band; with a grid's 5 seeds a band is a rough guide, the
+30-seed study in `data/robot_cell/` is the evidence.
 """
 
 from __future__ import annotations
 
+import json
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from scipy.stats import bootstrap, trim_mean
 
+from gmrl_lite.plots import (
+    METHOD_COLORS,
+    SMALL,
+    WIDTH,
+    label,
+    legend_below,
+    no_data,
+    panel_grid,
+)
 from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm, verdict
+from gmrl_lite.sweep import load
 
+SWEEPS = Path(__file__).resolve().parents[1] / "data" / "sweeps"
 METRICS = ("max_avg_return", "final_eval_return")
 """max_avg_return: the paper's metric, the maximum over training of the moving
 average of the last 100 training-episode returns; final_eval_return: the
 deterministic policy after training (10 episodes; Atari: 3)."""
 GM = ("m-wgm", "am-wgm")
-
-PAPER_MUJOCO = {
-    "HalfCheetah-v5": {
-        "wogm": (3600, 1447),
-        "m-wgm": (3744, 1621),
-        "am-wgm": (4037, 1785),
-    },
-    "Ant-v5": {"wogm": (3151, 584), "m-wgm": (3225, 611), "am-wgm": (3183, 758)},
-    "Humanoid-v5": {"wogm": (720, 381), "m-wgm": (750, 658), "am-wgm": (893, 1007)},
-    "InvertedDoublePendulum-v5": {
-        "wogm": (7583, 1151),
-        "m-wgm": (8154, 1063),
-        "am-wgm": (8364, 959),
-    },
-}
-"""The paper's MuJoCo table (max average reward, mean ± std over 10 seeds)."""
-ATARI_CLAIMS = {
-    "random": "M-WGM beats WOGM in 4 of the 6 random games, AM-WGM in 5 of 6",
-    "hard": "no improvement in the hard games except Solaris, improved drastically",
-}
+"""The GM methods of the PPO studies."""
 
 
 def read(folder: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(results, curves) of a sweep folder: one row per run, and the runs'
     curves by key (a PPO curve: training rows, and evaluation rows with
     `eval_return`), each curve row with its run's env_id, method and seed."""
-    from gmrl_lite.sweep import load
-
     results, curves = load(folder)
     names = [c for c in ("env_id", "method", "seed") if c in results]
     if len(curves) and names:
@@ -61,22 +68,28 @@ def read(folder: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     return results, curves
 
 
+def _same(a: Any, b: Any) -> bool:
+    """Whether a results cell `a` is `b`: numbers to 1e-9; a list, that list
+    as the table holds it (JSON text) or any of its values."""
+    if isinstance(b, list | tuple | set):
+        return _same(a, json.dumps(list(b))) or any(_same(a, v) for v in b)
+    if isinstance(a, float | int) and isinstance(b, float | int):
+        return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
 def select(results: pd.DataFrame, **where: Any) -> pd.DataFrame:
-    """The runs whose fields equal the given values (a list: any of them)."""
-    keep = np.ones(len(results), bool)
+    """The runs whose fields are the given values (`_same`); ValueError for
+    a field the results do not have."""
     for name, value in where.items():
-        values = value if isinstance(value, list | tuple | set) else [value]
-        keep &= results[name].isin(list(values)).to_numpy()
-    return results[keep]
-
-
-def _round(v: float) -> float | None:
-    return float(f"{v:.6g}") if np.isfinite(v) else None
+        if name not in results:
+            raise ValueError(f"unknown field {name!r}; fields are {list(results)}")
+        results = results[[_same(v, value) for v in results[name]]]
+    return results
 
 
 def _scores(results: pd.DataFrame, metric: str) -> list[float]:
-    x = pd.to_numeric(results[metric], errors="coerce").dropna()
-    return [float(v) for v in x]
+    return pd.to_numeric(results[metric], errors="coerce").dropna().tolist()
 
 
 def table(
@@ -91,17 +104,13 @@ def table(
         entry: dict[str, Any] = {**dict(zip(by, values, strict=True)), "n": len(part)}
         for m in metrics:
             x = _scores(part, m) if m in part else []
-            if not x:
-                continue
-            lo, hi = bootstrap_ci(x)
-            std = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
-            entry |= {
-                f"{m}_mean": _round(float(np.mean(x))),
-                f"{m}_std": _round(std),
-                f"{m}_iqm": _round(iqm(x)),
-                f"{m}_ci_low": _round(lo),
-                f"{m}_ci_high": _round(hi),
-            }
+            if x:
+                std = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+                figures = (np.mean(x), std, iqm(x), *bootstrap_ci(x))
+                for name, v in zip(
+                    ("mean", "std", "iqm", "ci_low", "ci_high"), figures, strict=True
+                ):
+                    entry[f"{m}_{name}"] = float(f"{v:.6g}") if np.isfinite(v) else None
         rows.append(entry)
     return pd.DataFrame(rows)
 
@@ -110,8 +119,7 @@ def _by_env(results: pd.DataFrame, metric: str) -> dict[str, dict[str, list[floa
     """{env: {method: scores}} (runs without a score left out)."""
     out: dict[str, dict[str, list[float]]] = {}
     for (env, method), part in results.groupby(["env_id", "method"], sort=True):
-        scores = _scores(part, metric)
-        if scores:
+        if scores := _scores(part, metric):
             out.setdefault(env, {})[method] = scores
     return out
 
@@ -124,21 +132,11 @@ def percent_change(
     out: dict[str, dict[str, float]] = {}
     for env, scores in _by_env(results, metric).items():
         base = float(np.mean(scores.get("wogm", [0.0])))
-        if base == 0:
-            continue
-        for method in GM:
+        for method in GM if base else ():
             if method in scores:
                 change = 100 * (float(np.mean(scores[method])) - base) / abs(base)
                 out.setdefault(env, {})[method] = change
     return out
-
-
-def paper_percent_change() -> dict[str, dict[str, float]]:
-    """The paper's MuJoCo percent changes over WOGM, from its table."""
-    return {
-        env: {m: 100 * (v[m][0] - v["wogm"][0]) / v["wogm"][0] for m in GM}
-        for env, v in PAPER_MUJOCO.items()
-    }
 
 
 def verdicts(results: pd.DataFrame, metric: str = "max_avg_return") -> pd.DataFrame:
@@ -149,8 +147,7 @@ def verdicts(results: pd.DataFrame, metric: str = "max_avg_return") -> pd.DataFr
     for env, scores in _by_env(results, metric).items():
         base = scores.get("wogm")
         for method in GM:
-            x = scores.get(method)
-            if not base or not x:
+            if not base or not (x := scores.get(method)):
                 continue
             lo, hi = difference_ci(x, base)
             n = min(len(x), len(base))
@@ -169,14 +166,251 @@ def verdicts(results: pd.DataFrame, metric: str = "max_avg_return") -> pd.DataFr
     return pd.DataFrame(rows)
 
 
-__all__ = [
-    "ATARI_CLAIMS",
-    "METRICS",
-    "PAPER_MUJOCO",
-    "paper_percent_change",
-    "percent_change",
-    "read",
-    "select",
-    "table",
-    "verdicts",
-]
+@dataclass
+class Grid:
+    """One sweep's results (a row per run) and learning curves (by key)."""
+
+    name: str
+    results: pd.DataFrame
+    curves: pd.DataFrame
+    fields: list[str]
+    """The swept fields (the results' columns before the metrics)."""
+
+    def runs(self, **where: Any) -> pd.DataFrame:
+        """The runs of one point (`select`).  A field not given takes the one
+        value the matching runs share, or else its default (the runs whose
+        block did not set it); otherwise ValueError lists the choices."""
+        rows = select(self.results, **where)
+        if rows.empty:
+            raise ValueError(f"no run in the {self.name} grid with {where}")
+        for name in self.fields:
+            if name in where or name == "seed" or rows[name].nunique(dropna=False) < 2:
+                continue
+            if "set_fields" in rows:  # prefer the runs that left it at its default
+                default = rows[[name not in json.loads(f) for f in rows.set_fields]]
+                if len(default) and default[name].nunique(dropna=False) == 1:
+                    rows = default
+                    continue
+            choices = sorted(rows[name].dropna().unique().tolist())
+            raise ValueError(f"{where}: choose {name} among {choices}")
+        return rows
+
+    def values(self, field: str, **where: Any) -> list[Any]:
+        """The grid's values of `field` among the runs matching `where`."""
+        return sorted(select(self.results, **where)[field].dropna().unique().tolist())
+
+    def metric(
+        self, metric: str, fill: float | None = None, **where: Any
+    ) -> dict[str, float]:
+        """IQM over the point's seeds of a results column, with its CI;
+        `fill` replaces missing values (a run that never converged)."""
+        x = self.runs(**where)[metric]
+        x = (x if fill is None else x.fillna(fill)).dropna().to_numpy(float)
+        if len(x) == 0:
+            return {"iqm": math.nan, "low": math.nan, "high": math.nan, "n": 0}
+        low, high = bootstrap_ci(x)
+        return {"iqm": iqm(x), "low": low, "high": high, "n": int(len(x))}
+
+    def band(self, y: str, **where: Any) -> pd.DataFrame:
+        """Per curve bin: the IQM of `y` over the point's seeds and its CI."""
+        c = self.curves[self.curves.key.isin(set(self.runs(**where).key))]
+        x = "episode_bin" if "episode_bin" in c else "global_step"
+        empty = pd.DataFrame({x: [], "iqm": [], "low": [], "high": []})
+        if not len(c) or y not in c:
+            return empty
+        a = c.pivot_table(index="key", columns=x, values=y).dropna(axis=1)
+        values = a.to_numpy(float)
+        if not values.size:
+            return empty
+        low = high = point = trim_mean(values, 0.25, axis=0)
+        if len(values) >= 2:  # all bins at once: resample seeds (rows)
+            ci = bootstrap(
+                (values,),
+                lambda v, axis: trim_mean(v, 0.25, axis=axis),
+                n_resamples=2000,
+                method="percentile",
+                rng=np.random.default_rng(0),
+            ).confidence_interval
+            low, high = ci.low, ci.high
+        return pd.DataFrame({x: a.columns, "iqm": point, "low": low, "high": high})
+
+    def table(
+        self, metric: str, x: str, y: str, fill: float | None = None, **where: Any
+    ) -> pd.DataFrame:
+        """IQM of `metric` over seeds for every (y, x) of the grid: a heatmap."""
+        out = pd.DataFrame(
+            index=self.values(y, **where), columns=self.values(x, **where), dtype=float
+        )
+        for yv in out.index:
+            for xv in out.columns:
+                try:
+                    at = {**where, x: xv, y: yv}
+                    out.loc[yv, xv] = self.metric(metric, fill, **at)["iqm"]
+                except ValueError:
+                    pass
+        out.index.name, out.columns.name = y, x
+        return out
+
+
+def load_grid(name: str = "robot_cell", root: str | Path = SWEEPS) -> Grid:
+    """The sweep in `root/name` (FileNotFoundError naming the command that makes it)."""
+    folder = Path(root) / name
+    if not (folder / "results.csv").exists():
+        raise FileNotFoundError(
+            f"no sweep results in {folder}: run "
+            f"`python -m gmrl_lite sweep sweeps/{name}_grid.toml`"
+        )
+    results, curves = load(folder)
+    prov = json.loads((folder / "PROVENANCE.json").read_text())
+    blocks = prov.get("grid", []) + prov.get("sample", [])
+    fields = [k for b in blocks for k in b if k not in ("samples", "sample_seed")]
+    fields = [f for f in dict.fromkeys([*fields, "seed"]) if f in results]
+    return Grid(name, results, curves, fields)
+
+
+def plot_points(
+    grid: Grid,
+    points: Sequence[dict[str, Any]],
+    ys: Sequence[str] = ("success", "update_abs_max"),
+    *,
+    labels: Sequence[str] | None = None,
+    title: str = "",
+    logy: Sequence[str] = ("update_abs_sum", "update_abs_max"),
+) -> Figure:
+    """One panel per curve `ys` (titled by `LABELS`), one IQM line with its
+    shaded band per grid point, one legend under the panels; a point
+    without curves says so."""
+    fig, axes = panel_grid(len(ys), height=3.0)
+    labels = labels or [", ".join(f"{k}={v}" for k, v in p.items()) for p in points]
+    methods = [p.get("method") for p in points]
+    for point, name in zip(points, labels, strict=True):
+        own = len(points) <= 5 and methods.count(point.get("method")) == 1
+        color = METHOD_COLORS.get(point.get("method")) if own else None
+        for ax, y in zip(axes, ys, strict=True):
+            band = grid.band(y, **point)
+            if len(band):
+                x, marker = band.columns[0], "o" if len(band) == 1 else None
+                ax.plot(band[x], band.iqm, label=name, color=color, marker=marker)
+                ax.fill_between(
+                    band[x], band.low, band.high, color=color, alpha=0.2, lw=0
+                )
+    xlabel = "training episode" if "episode_bin" in grid.curves else "environment step"
+    for ax, y in zip(axes, ys, strict=True):
+        ax.set_xlabel(xlabel)
+        ax.set_title(label(y), fontsize=10)
+        ax.grid(alpha=0.3)
+        if not ax.lines:
+            no_data(ax, "no curves at these grid points")
+        elif y in logy:
+            ax.set_yscale("log")
+        if y == "success":
+            ax.set_ylim(-0.02, 1.02)
+    legend_below(fig, axes)
+    n = max((len(grid.runs(**p)) for p in points), default=0)
+    fig.suptitle(f"{title}  (IQM over {n} seeds, 95 % bootstrap band)".strip())
+    return fig
+
+
+def _tick(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, float | int | np.number) else str(v)
+
+
+def plot_table(
+    table: pd.DataFrame,
+    *,
+    title: str = "",
+    fmt: str = ".0f",
+    cmap: str = "viridis_r",
+    bar_label: str = "",
+) -> Figure:
+    """A heatmap of `Grid.table` with the values written in the cells, its
+    axes named by `LABELS` (λ, ζ, …), at most `WIDTH` wide; `bar_label`
+    names the colour bar.  An empty table says "no data"."""
+    rows, cols = table.shape
+    fig, ax = plt.subplots(
+        figsize=(min(WIDTH, 1.0 * cols + 2.6), 0.5 * rows + 1.7),
+        layout="constrained",
+    )
+    ax.set(xlabel=label(table.columns.name), ylabel=label(table.index.name))
+    ax.set_title(title, fontsize=10)
+    a = table.to_numpy(float)
+    if not a.size or not np.isfinite(a).any():
+        no_data(ax)
+        return fig
+    image = ax.imshow(a, cmap=cmap, aspect="auto")
+    ax.set_xticks(range(cols), [_tick(v) for v in table.columns])
+    ax.set_yticks(range(rows), [_tick(v) for v in table.index])
+    for (i, j), v in np.ndenumerate(a):
+        if np.isfinite(v):
+            r, g, b, _ = image.cmap(image.norm(v))
+            color = "k" if 0.299 * r + 0.587 * g + 0.114 * b > 0.5 else "w"
+            ax.text(
+                j, i, format(v, fmt), ha="center", va="center", fontsize=10, color=color
+            )
+    fig.colorbar(image, ax=ax).set_label(bar_label, fontsize=SMALL)
+    return fig
+
+
+def grid_slider(
+    label: str, values: Sequence[Any], value: Any = None
+) -> widgets.SelectionSlider:
+    """A slider over a grid's values (label exactly as given, e.g. "λ")."""
+    values = list(values)
+    if not values:
+        raise ValueError(f"no grid values for the {label} slider")
+    return widgets.SelectionSlider(
+        options=[(f"{v:g}" if isinstance(v, float) else str(v), v) for v in values],
+        value=values[len(values) // 2] if value is None else value,
+        description=label,
+        continuous_update=False,
+    )
+
+
+def plot_sensitivity(
+    grid: Grid,
+    metric: str,
+    x: str,
+    by: str,
+    *,
+    fill: float | None = None,
+    baseline: dict[str, Any] | None = None,
+    ax: Axes | None = None,
+    **where: Any,
+) -> Figure:
+    """`metric` against `x`, one line per value of `by` (IQM over seeds with
+    95 % bootstrap error bars); `baseline` a point drawn as a horizontal band."""
+    own = ax is None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(WIDTH * 0.75, 3.6), layout="constrained")
+    fig = ax.figure
+    for value in grid.values(by, **where):
+        rows = []
+        for xv in grid.values(x, **where, **{by: value}):
+            try:
+                m = grid.metric(metric, fill, **where, **{by: value, x: xv})
+            except ValueError:
+                continue
+            rows.append((xv, m["iqm"], m["iqm"] - m["low"], m["high"] - m["iqm"]))
+        if rows:
+            xs, mid, *err = map(np.asarray, zip(*rows, strict=True))
+            ax.errorbar(
+                xs,
+                mid,
+                yerr=err,
+                marker="o",
+                capsize=3,
+                label=f"{label(by)}={value:g}",
+            )
+    if baseline is not None:
+        m = grid.metric(metric, fill, **baseline)
+        ax.axhline(m["iqm"], color="k", ls=":", label="wogm")
+        ax.axhspan(m["low"], m["high"], color="k", alpha=0.1, lw=0)
+    ax.set(xlabel=label(x), ylabel=label(metric))
+    ax.grid(alpha=0.3)
+    if not ax.lines and not ax.containers:
+        no_data(ax)
+    elif own:
+        legend_below(fig)
+    else:
+        ax.legend(fontsize=SMALL)
+    return fig

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gmrl_lite.grid import grid_slider, load_grid, plot_points, plot_table
+from gmrl_lite.results import grid_slider, load_grid, plot_points, plot_table
 
 matplotlib.use("Agg")
 

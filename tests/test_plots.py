@@ -21,7 +21,7 @@ import pytest
 from figure_checks import layout_problems
 from matplotlib.figure import Figure
 
-from gmrl_lite import figures, grid, plots
+from gmrl_lite import figures, plots, results
 from gmrl_lite.cell_study import METHODS, setting
 from gmrl_lite.figures import NETWORK_SETTINGS, PAPER_FIGURES, Study
 from gmrl_lite.plots import LABELS, WIDTH, label
@@ -137,7 +137,7 @@ def test_heatmap_axes_are_named_in_greek():
         index=pd.Index([0.9, 0.99], name="zeta"),
         columns=pd.Index([0.25, 0.5], name="lam"),
     )
-    fig = readable(grid.plot_table(table, title="converged episode"))
+    fig = readable(results.plot_table(table, title="converged episode"))
     ax = fig.axes[0]
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("λ", "ζ")
     cells = [t for t in ax.texts if t.get_text() in {"1", "2", "3", "4"}]
@@ -150,7 +150,7 @@ def test_a_wide_heatmap_is_kept_within_the_width():
         index=pd.Index([250, 1000], name="eta_repeat"),
         columns=pd.Index(np.round(np.linspace(0.1, 1.2, 12), 2), name="lam"),
     )
-    fig = readable(grid.plot_table(table))
+    fig = readable(results.plot_table(table))
     assert fig.axes[0].get_ylabel() == "η_repeat"
 
 
@@ -461,12 +461,12 @@ def toy_grid(tmp_path):
     pd.DataFrame(curves).to_csv(out / "curves.csv", index=False)
     blocks = [{"method": ["wogm"]}, {"method": ["m-wgm"], "lam": [0.25, 0.5]}]
     (out / "PROVENANCE.json").write_text(json.dumps({"grid": blocks}))
-    return grid.load_grid("toy", tmp_path)
+    return results.load_grid("toy", tmp_path)
 
 
 def test_plot_points_with_one_bin_and_with_no_curves(toy_grid):
     fig = readable(
-        grid.plot_points(
+        results.plot_points(
             toy_grid,
             [dict(method="wogm"), dict(method="m-wgm", lam=0.5)],
             ("success",),
@@ -478,21 +478,21 @@ def test_plot_points_with_one_bin_and_with_no_curves(toy_grid):
     assert [line.get_label() for line in ax.lines] == ["wogm"]  # one dot
     assert ax.get_title() == "share of successful training episodes"
     assert [t.get_text() for t in fig.legends[0].get_texts()] == ["wogm"]
-    assert grid.Grid.band(toy_grid, "success", method="m-wgm", lam=0.5).empty
-    fig = readable(grid.plot_points(toy_grid, [dict(method="m-wgm", lam=0.25)]))
+    assert results.Grid.band(toy_grid, "success", method="m-wgm", lam=0.5).empty
+    fig = readable(results.plot_points(toy_grid, [dict(method="m-wgm", lam=0.25)]))
     assert "no curves at these grid points" in texts(fig)
 
 
 def test_plot_table_and_sensitivity_with_no_values(toy_grid):
     empty = toy_grid.table("score", "lam", "zeta", method="nothing")
-    assert says_no_data(readable(grid.plot_table(empty, title="t")))
-    fig = grid.plot_sensitivity(toy_grid, "score", "lam", "zeta", method="nothing")
+    assert says_no_data(readable(results.plot_table(empty, title="t")))
+    fig = results.plot_sensitivity(toy_grid, "score", "lam", "zeta", method="nothing")
     assert says_no_data(readable(fig))
 
 
 def test_plot_sensitivity_names_its_axes_and_lines(toy_grid):
     fig = readable(
-        grid.plot_sensitivity(
+        results.plot_sensitivity(
             toy_grid,
             "score",
             "lam",

@@ -12,6 +12,7 @@ import pytest
 
 from gmrl_lite import cli, results
 from gmrl_lite.notebook import frames_to_gif
+from gmrl_lite.paper import PAPER_MUJOCO, paper_percent_change
 from gmrl_lite.sweep import Spec, load, plan
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,9 +106,9 @@ def test_table_percent_change_and_the_papers_numbers():
         "m-wgm",
         "am-wgm",
     ]
-    paper = results.paper_percent_change()
+    paper = paper_percent_change()
     assert paper["HalfCheetah-v5"]["am-wgm"] == pytest.approx(100 * 437 / 3600)
-    assert results.PAPER_MUJOCO["HalfCheetah-v5"]["wogm"] == (3600, 1447)
+    assert PAPER_MUJOCO["HalfCheetah-v5"]["wogm"] == (3600, 1447)
 
 
 def test_read_joins_the_runs_fields_to_the_curves(tmp_path):

@@ -1,0 +1,137 @@
+"""The paper's numbers and claims, in one place: its learning rates, its
+MuJoCo table, its Atari claims, and its robot-cell claims with the detailed
+comparisons (setting a against b on one figure) that judge each of them
+(`gmrl_lite.cell_study`, `gmrl_lite.cell_confounds`, `gmrl_lite.results`).
+
+Only plain Python: importing it costs nothing."""
+
+from __future__ import annotations
+
+PAPER_LR = {"wogm": 1e-3, "f-wgm": 2e-3, "u-wgm": 2e-3, "m-wgm": 2e-3, "am-wgm": 2e-3}
+"""The robot cell's learning rate per method (GM at twice WOGM's)."""
+
+PAPER_MUJOCO = {
+    "HalfCheetah-v5": {
+        "wogm": (3600, 1447),
+        "m-wgm": (3744, 1621),
+        "am-wgm": (4037, 1785),
+    },
+    "Ant-v5": {"wogm": (3151, 584), "m-wgm": (3225, 611), "am-wgm": (3183, 758)},
+    "Humanoid-v5": {"wogm": (720, 381), "m-wgm": (750, 658), "am-wgm": (893, 1007)},
+    "InvertedDoublePendulum-v5": {
+        "wogm": (7583, 1151),
+        "m-wgm": (8154, 1063),
+        "am-wgm": (8364, 959),
+    },
+}
+"""The paper's MuJoCo table (max average reward, mean ± std over 10 seeds)."""
+
+
+def paper_percent_change() -> dict[str, dict[str, float]]:
+    """The paper's MuJoCo percent changes of M- and AM-WGM over WOGM."""
+    return {
+        env: {m: 100 * (v[m][0] - v["wogm"][0]) / v["wogm"][0] for m in GM[2:]}
+        for env, v in PAPER_MUJOCO.items()
+    }
+
+
+ATARI_CLAIMS = {
+    "random": "M-WGM beats WOGM in 4 of the 6 random games, AM-WGM in 5 of 6",
+    "hard": "no improvement in the hard games except Solaris, improved drastically",
+}
+
+GM = ("f-wgm", "u-wgm", "m-wgm", "am-wgm")
+HIGHER = {
+    "converged": False,
+    "test_reward_scara": True,
+    "test_task_time_median": False,
+    "spike_ratio": True,
+}
+"""The figures the robot-cell claims compare, and whether higher is better."""
+
+
+def _faster(a: str, b: str = "wogm") -> tuple[str, str, str, str]:
+    return (f"{a} converges faster than {b}", a, b, "converged")
+
+
+def _more_reward(a: str, b: str = "wogm") -> tuple[str, str, str, str]:
+    return (f"{a} collects more test reward than {b}", a, b, "test_reward_scara")
+
+
+def _shorter_time(b: str) -> tuple[str, str, str, str]:
+    name = f"m-wgm has a shorter test task time than {b}"
+    return (name, "m-wgm", b, "test_task_time_median")
+
+
+def _spikes(a: str) -> tuple[str, str, str, str]:
+    name = (
+        f"{a} shows gradient spikes at mask recomputations (vs wogm at the same points)"
+    )
+    return (name, a, "wogm", "spike_ratio")
+
+
+def _larger(name: str, small: str, big: str) -> list[tuple[str, str, str, str]]:
+    return [
+        (
+            f"{name} collects less test reward on 3×20 than on 2×10",
+            small,
+            big,
+            "test_reward_scara",
+        ),
+        (f"{name} converges later on 3×20 than on 2×10", small, big, "converged"),
+    ]
+
+
+def _big_beats_wogm(lam: float) -> tuple[str, str, str, str]:
+    a = f"m-wgm 20x20x20 λ={lam}"
+    name = f"with 3×20, {a} collects more test reward than wogm 3×20"
+    return (name, a, "wogm 20x20x20", "test_reward_scara")
+
+
+COMPARISONS = [
+    *[c for m in GM for c in (_faster(m), _more_reward(m))],
+    *[_more_reward("am-wgm", m) for m in GM[:3]],
+    *[_shorter_time(m) for m in ("wogm", "f-wgm", "u-wgm", "am-wgm")],
+    *[_spikes(m) for m in ("f-wgm", "u-wgm")],
+    *_larger("wogm", "wogm", "wogm 20x20x20"),
+    *_larger("m-wgm λ=0.5", "m-wgm", "m-wgm 20x20x20 λ=0.5"),
+    *[_big_beats_wogm(lam) for lam in (0.5, 0.75)],
+]
+"""(name, a, b, figure): "setting a is better than b on figure", each
+comparison a robot-cell run's summary can judge, in claims.csv's order."""
+
+REPRODUCTION = (
+    ("GM methods converge faster than WOGM", [_faster(m)[0] for m in GM]),
+    (
+        "AM-WGM collects the most reward",
+        [_more_reward("am-wgm", m)[0] for m in ("wogm", *GM[:3])],
+    ),
+    ("WOGM collects the least reward", [_more_reward(m)[0] for m in GM]),
+    (
+        "M-WGM gives the best task time",
+        [_shorter_time(m)[0] for m in ("wogm", "f-wgm", "u-wgm", "am-wgm")],
+    ),
+    (
+        "F-/U-WGM show gradient spikes at mask updates",
+        [_spikes(m)[0] for m in ("f-wgm", "u-wgm")],
+    ),
+    (
+        "a larger network (3×20) hurts WOGM",
+        [c[0] for c in _larger("wogm", "wogm", "wogm 20x20x20")],
+    ),
+    (
+        "M-WGM beats WOGM on the larger network",
+        [_big_beats_wogm(lam)[0] for lam in (0.5, 0.75)],
+    ),
+)
+"""The paper's robot-cell claims, each with the COMPARISONS that test it."""
+
+PAPER_SAYS = {  # the paper's robot-cell claims (its section 5.1), in its words
+    "GM methods converge faster than WOGM": "all GM methods converge faster (fig:jssp_conv)",
+    "AM-WGM collects the most reward": "AM-WGM collects the most rewards (fig:rewards)",
+    "WOGM collects the least reward": "WOGM collects the least (fig:rewards)",
+    "M-WGM gives the best task time": "M-WGM provides the best task completion time (fig:task_time)",
+    "F-/U-WGM show gradient spikes at mask updates": "U-WGM's gradients spike where the mask is applied (fig:abs_grads)",
+    "a larger network (3×20) hurts WOGM": "WOGM collects considerably less with 3×20 (fig:nn_rew)",
+    "M-WGM beats WOGM on the larger network": "M-WGM's drop is substantially less (fig:nn_rew)",
+}
