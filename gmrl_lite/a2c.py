@@ -60,9 +60,8 @@ from gmrl_lite.config import (
 from gmrl_lite.envs.cell_rules import N_ACTIONS, N_OBS
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 from gmrl_lite.optim import GMAdam
+from gmrl_lite.paper import PAPER_ETA_START, PAPER_LR
 
-PAPER_LR = {"wogm": 1e-3, "f-wgm": 2e-3, "u-wgm": 2e-3, "m-wgm": 2e-3, "am-wgm": 2e-3}
-PAPER_ETA_START = {"f-wgm": "first_success", "u-wgm": "first_success", "am-wgm": 1500}
 STREAMS = {"actions": 0, "starts": 1, "test": 2}  # a run's random streams: [seed, k]
 
 

@@ -36,11 +36,11 @@ from gmrl_lite.cell_study import (
     summary_frame,
 )
 from gmrl_lite.config import write_table
+from gmrl_lite.paper import HIGHER, PAPER_SAYS
 
 CONFOUNDS_SPEC = ROOT / "sweeps" / "robot_cell_confounds.toml"
 CONFOUNDS_OUT = ROOT / "data" / "robot_cell_confounds"
-CONFOUND_FIGURES = (("converged", False), ("test_reward_scara", True),
-                    ("test_task_time_median", False))  # fmt: skip
+CONFOUND_FIGURES = ("converged", "test_reward_scara", "test_task_time_median")
 SIDE = {"reproduced": "a better", "contradicted": "b better",
         "inconclusive": "no difference shown"}  # fmt: skip
 
@@ -76,8 +76,8 @@ def confounds(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
     [95 % CI], P(a better) and which side the CI says is better."""
     rows = []
     for question, a, b in confound_pairs():
-        for col, higher in CONFOUND_FIGURES:
-            row = compare(by, question, a, b, col, higher)
+        for col in CONFOUND_FIGURES:
+            row = compare(by, question, a, b, col, HIGHER[col])
             if row is not None:
                 row["verdict"] = SIDE.get(row["verdict"], row["verdict"])
                 rows.append({"question": row.pop("claim"), **row})
@@ -90,15 +90,6 @@ VIEWS = {  # the paper's claims judged again, each method's runs replaced by the
     "every method at lr 2e-3": {"wogm": "wogm lr=0.002"},
 }
 LR_CONTROLLED = ("every method at lr 1e-3", "every method at lr 2e-3")
-PAPER_SAYS = {  # the paper's robot-cell claims (its section 5.1), in its words
-    "GM methods converge faster than WOGM": "all GM methods converge faster (fig:jssp_conv)",
-    "AM-WGM collects the most reward": "AM-WGM collects the most rewards (fig:rewards)",
-    "WOGM collects the least reward": "WOGM collects the least (fig:rewards)",
-    "M-WGM gives the best task time": "M-WGM provides the best task completion time (fig:task_time)",
-    "F-/U-WGM show gradient spikes at mask updates": "U-WGM's gradients spike where the mask is applied (fig:abs_grads)",
-    "a larger network (3×20) hurts WOGM": "WOGM collects considerably less with 3×20 (fig:nn_rew)",
-    "M-WGM beats WOGM on the larger network": "M-WGM's drop is substantially less (fig:nn_rew)",
-}  # fmt: skip
 
 
 def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
@@ -170,11 +161,11 @@ def confounds_markdown() -> str:
     ]
     pairs = pd.read_csv(CONFOUNDS_OUT / "confounds.csv")
     seeds = {k: len(g) for k, g in all_runs().items()}
-    head = ["question", "a", "b", *(f for f, _ in CONFOUND_FIGURES)]
+    head = ["question", "a", "b", *CONFOUND_FIGURES]
     lines += ["", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for (q, a, b), g in pairs.groupby(["question", "a", "b"], sort=False):
         cells = [q, f"{a} ({seeds.get(a, 0)})", f"{b} ({seeds.get(b, 0)})"]
-        for f, _ in CONFOUND_FIGURES:
+        for f in CONFOUND_FIGURES:
             r = g[g.figure == f]
             cells.append("" if r.empty else f"{num(r.difference.iloc[0])} [{num(r.ci_low.iloc[0])}, "
                          f"{num(r.ci_high.iloc[0])}] {r.verdict.iloc[0]}")  # fmt: skip

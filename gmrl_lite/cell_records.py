@@ -200,10 +200,7 @@ LAYER_STATS = (
 def summarize(episodes: pd.DataFrame, optimum: int | None = None) -> dict[str, Any]:
     """Headline figures: first success, convergence, and the test results."""
     out: dict[str, Any] = {}
-    train_, test = (
-        episodes[episodes.phase == "train"],
-        episodes[episodes.phase == "test"],
-    )
+    train_, test = (episodes[episodes.phase == p] for p in ("train", "test"))
     if len(train_):
         wins = train_.success.to_numpy()
         rate = pd.Series(wins.astype(float)).rolling(100, min_periods=100).mean()
@@ -343,24 +340,14 @@ def read_table(
     import pyarrow.parquet as pq
 
     path = Path(folder) / f"{name}.parquet"
-    if name != "episodes":
+    if name != "episodes" or "reward_six_axis" in pq.read_schema(path).names:
         return pd.read_parquet(path, columns=columns)
-    stored = set(pq.read_schema(path).names)
-    want = list(columns) if columns is not None else None
-    restore = "reward_six_axis" not in stored and (
-        want is None or "reward_six_axis" in want
-    )
-    if restore and want is not None:
-        want = [c for c in want if c != "reward_six_axis"]
-        if "reward_scara" not in want:
-            want.append("reward_scara")
+    want = columns and [c for c in columns if c != "reward_six_axis"]
+    want = None if columns is None else list(dict.fromkeys([*want, "reward_scara"]))
     ep = pd.read_parquet(path, columns=want)
-    if restore:
-        ep.insert(ep.columns.get_loc("reward_scara") + 1, "reward_six_axis",
-                  ep.reward_scara.copy())  # fmt: skip
-        if columns is not None:
-            ep = ep[list(columns)]
-    return ep
+    at = ep.columns.get_loc("reward_scara") + 1
+    ep.insert(at, "reward_six_axis", ep.reward_scara.copy())
+    return ep if columns is None else ep[list(columns)]
 
 
 def compact(result: RunResult, bin_episodes: int = 50) -> dict[str, pd.DataFrame]:
@@ -454,17 +441,16 @@ def compact_run(runs: Path, key: str) -> bool:
         write_json(path, data, rows="curve")
     import pyarrow.parquet as pq
 
+    tables = {}  # the tables to rewrite
     if "reward_six_axis" in pq.read_schema(folder / "episodes.parquet").names:
-        stored = pd.read_parquet(folder / "episodes.parquet")
-        ep = compact_episodes(stored)
+        ep = compact_episodes(pd.read_parquet(folder / "episodes.parquet"))
         if "reward_six_axis" not in ep:
-            write_table(folder / "episodes.parquet", ep)
-            changed = True
+            tables["episodes"] = ep
     if not _is_coarse(updates):
-        write_table(folder / "updates.parquet", coarse_updates(updates))
-        changed = True
+        tables["updates"] = coarse_updates(updates)
     layers = pd.read_parquet(folder / "layers.parquet")
     if (layers.dtypes != compact_layers(layers).dtypes).any():
-        write_table(folder / "layers.parquet", compact_layers(layers))
-        changed = True
-    return changed
+        tables["layers"] = compact_layers(layers)
+    for name, table in tables.items():
+        write_table(folder / f"{name}.parquet", table)
+    return changed or bool(tables)

@@ -26,13 +26,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from gmrl_lite.cell_records import (
-    EMPTY_START,
-    first_empty_start_success,
-    read_table,
-    spike_ratio,
-)
 from gmrl_lite.config import write_table
+from gmrl_lite.paper import COMPARISONS, HIGHER, PAPER_LR, REPRODUCTION
 from gmrl_lite.stats import (
     bootstrap_ci,
     difference_ci,
@@ -40,6 +35,7 @@ from gmrl_lite.stats import (
     probability_of_improvement,
     verdict,
 )
+from gmrl_lite.sweep import Spec, load, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "sweeps" / "robot_cell_study.toml"
@@ -49,32 +45,16 @@ METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
 
 def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
     """One row per finished run of the study in `root`: key, group, method,
-    λ, network, seed, seconds, the train_* and test_* figures, the first
-    successful episode that started empty (where F-/U-WGM's schedule starts)
-    and the spike ratio at the schedule points from it (as the run's file
-    stores them, else computed from its tables, which then hold every
-    training episode: the form before `cell_records.compact_run`)."""
-    from gmrl_lite.sweep import load
-
+    λ, network, variant, seed, seconds, the train_* and test_* figures, the
+    first successful episode that started empty (where F-/U-WGM's schedule
+    starts) and the spike ratio at the schedule points from it (as the run's
+    file stores them; `cell_records.compact_run` adds them to an older run)."""
     results, _ = load(root)
     rows = []
     for _, r in results.iterrows():
         run = json.loads((root / "runs" / f"{r.key}.json").read_text())
         config, stored = run["config"], run["summary"]
         network = "x".join(map(str, config["body"]))
-        tables = root / "runs" / r.key
-        if {"first_empty_start_success", "spike_ratio"} <= set(stored):
-            start, spikes = stored["first_empty_start_success"], stored["spike_ratio"]
-        else:
-            start = first_empty_start_success(
-                read_table(tables, "episodes", EMPTY_START)
-            )
-            spikes = spike_ratio(
-                read_table(tables, "updates"),
-                start,
-                config["eta_repeat"],
-                config["episodes"],
-            )
         rows.append(
             {
                 "key": r.key,
@@ -85,13 +65,9 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
                 "variant": variant(config),
                 "seed": config["seed"],
                 "seconds": r.seconds,
-                **{
-                    k: r[k]
-                    for k in results.columns
-                    if k.startswith(("train_", "test_"))
-                },
-                "first_empty_start_success": start,
-                "spike_ratio": spikes,
+                **{k: r[k] for k in results if k.startswith(("train_", "test_"))},
+                "first_empty_start_success": stored["first_empty_start_success"],
+                "spike_ratio": stored["spike_ratio"],
             }
         )
     return pd.DataFrame(rows)
@@ -100,8 +76,6 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
 def variant(config: dict) -> str:
     """How a run's config departs from the study's settings (issue 20's
     confounds), e.g. "lr=0.001 placement=grad"; "" for the study's own runs."""
-    from gmrl_lite.a2c import PAPER_LR
-
     method, parts = config["method"], []
     if config.get("lr") is not None and config["lr"] != PAPER_LR[method]:
         parts.append(f"lr={config['lr']:g}")
@@ -134,25 +108,32 @@ def setting(row: pd.Series) -> str:
     return f"{name} {extra}" if isinstance(extra, str) and extra else name
 
 
+def by_setting(
+    summary: pd.DataFrame, episodes_limit: int = 5000
+) -> dict[str, pd.DataFrame]:
+    """The runs of each setting (`setting`), in the order of their first run.
+    A run that never converged (100-episode success rate ≥ 0.9) counts as
+    converging at `episodes_limit` + 1 (`converged`, a censored value)."""
+    converged = summary["train_converged_episode"].fillna(episodes_limit + 1)
+    summary = summary.assign(
+        setting=summary.apply(setting, axis=1), converged=converged
+    )
+    return dict(list(summary.groupby("setting", sort=False)))
+
+
 def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
     """Per setting, over seeds: IQM and 95 % bootstrap CI of the headline
-    figures.  A run that never converged (100-episode success rate ≥ 0.9)
-    counts as converging at `episodes_limit` + 1 (a censored value, so the
-    IQM is a lower bound there)."""
-    summary = summary.copy()
-    summary["setting"] = summary.apply(setting, axis=1)
-    summary["converged"] = summary["train_converged_episode"].fillna(episodes_limit + 1)
+    figures (`converged`: a lower bound where runs never converged)."""
     figures = ("converged", "train_first_success_episode", "test_success_rate",
                "test_reward_scara", "test_task_time_median", "test_wp_per_episode")  # fmt: skip
     rows = []
-    for name, group in summary.groupby("setting", sort=False):
+    for name, group in by_setting(summary, episodes_limit).items():
         row: dict[str, object] = {"setting": name, "seeds": len(group)}
         for col in figures:
             x = group[col].dropna().to_numpy(float)
-            if len(x) == 0:
-                continue
-            lo, hi = bootstrap_ci(x)
-            row[f"{col}_iqm"], row[f"{col}_lo"], row[f"{col}_hi"] = iqm(x), lo, hi
+            if len(x):
+                lo, hi = bootstrap_ci(x)
+                row[f"{col}_iqm"], row[f"{col}_lo"], row[f"{col}_hi"] = iqm(x), lo, hi
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -179,135 +160,13 @@ def compare(
     }  # fmt: skip
 
 
-def by_setting(summary: pd.DataFrame) -> dict[str, pd.DataFrame]:
-    """The runs of each setting (`setting`), with `converged` censored at 5001."""
-    summary = summary.copy()
-    summary["setting"] = summary.apply(setting, axis=1)
-    summary["converged"] = summary["train_converged_episode"].fillna(5001)
-    return {k: g for k, g in summary.groupby("setting")}
-
-
 def claims(summary: pd.DataFrame | dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """The paper's robot-cell claims that a run's summary can judge, each as
-    (ours − other) with a 95 % bootstrap CI and P(improvement).  `summary`:
-    one row per run, or its runs by setting (`by_setting`)."""
+    """Each of the paper's `COMPARISONS` that the runs can judge, as (ours −
+    other) with a 95 % bootstrap CI and P(improvement).  `summary`: one row
+    per run, or its runs by setting (`by_setting`)."""
     by = summary if isinstance(summary, dict) else by_setting(summary)
-    out = []
-
-    def compare_(claim: str, a: str, b: str, col: str, higher: bool) -> None:
-        row = compare(by, claim, a, b, col, higher)
-        if row is not None:
-            out.append(row)
-
-    for m in METHODS[1:]:
-        compare_(
-            f"{m} converges faster than wogm", m, "wogm", "converged", higher=False
-        )
-        compare_(
-            f"{m} collects more test reward than wogm",
-            m,
-            "wogm",
-            "test_reward_scara",
-            higher=True,
-        )
-    for m in ("f-wgm", "u-wgm", "m-wgm"):  # (against wogm: above)
-        compare_(
-            f"am-wgm collects more test reward than {m}",
-            "am-wgm",
-            m,
-            "test_reward_scara",
-            higher=True,
-        )
-    for m in ("wogm", "f-wgm", "u-wgm", "am-wgm"):
-        compare_(
-            f"m-wgm has a shorter test task time than {m}",
-            "m-wgm",
-            m,
-            "test_task_time_median",
-            higher=False,
-        )
-    for m in ("f-wgm", "u-wgm"):
-        compare_(
-            f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)",
-            m,
-            "wogm",
-            "spike_ratio",
-            higher=True,
-        )
-    for name, small, big in (
-        ("wogm", "wogm", "wogm 20x20x20"),
-        ("m-wgm λ=0.5", "m-wgm", "m-wgm 20x20x20 λ=0.5"),
-    ):
-        compare_(
-            f"{name} collects less test reward on 3×20 than on 2×10",
-            small,
-            big,
-            "test_reward_scara",
-            higher=True,
-        )
-        compare_(
-            f"{name} converges later on 3×20 than on 2×10",
-            small,
-            big,
-            "converged",
-            higher=False,
-        )
-    for lam in (0.5, 0.75):
-        big = f"m-wgm 20x20x20 λ={lam}"
-        compare_(
-            f"with 3×20, {big} collects more test reward than wogm 3×20",
-            big,
-            "wogm 20x20x20",
-            "test_reward_scara",
-            higher=True,
-        )
-    return pd.DataFrame(out)
-
-
-REPRODUCTION = (
-    # (the paper's claim, the detailed comparisons (claims()) that test it)
-    (
-        "GM methods converge faster than WOGM",
-        [f"{m} converges faster than wogm" for m in METHODS[1:]],
-    ),
-    (
-        "AM-WGM collects the most reward",
-        [f"am-wgm collects more test reward than {m}" for m in METHODS[:4]],
-    ),
-    (
-        "WOGM collects the least reward",
-        [f"{m} collects more test reward than wogm" for m in METHODS[1:]],
-    ),
-    (
-        "M-WGM gives the best task time",
-        [
-            f"m-wgm has a shorter test task time than {m}"
-            for m in METHODS
-            if m != "m-wgm"
-        ],
-    ),
-    (
-        "F-/U-WGM show gradient spikes at mask updates",
-        [
-            f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)"
-            for m in ("f-wgm", "u-wgm")
-        ],
-    ),
-    (
-        "a larger network (3×20) hurts WOGM",
-        [
-            "wogm collects less test reward on 3×20 than on 2×10",
-            "wogm converges later on 3×20 than on 2×10",
-        ],
-    ),
-    (
-        "M-WGM beats WOGM on the larger network",
-        [
-            f"with 3×20, m-wgm 20x20x20 λ={lam} collects more test reward than wogm 3×20"
-            for lam in (0.5, 0.75)
-        ],
-    ),
-)
+    rows = [compare(by, *c, HIGHER[c[3]]) for c in COMPARISONS]
+    return pd.DataFrame([r for r in rows if r is not None])
 
 
 def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
@@ -407,8 +266,6 @@ def study_cli(argv: list[str] | None, name: str, spec_path: Path,
     """`python -m gmrl_lite study NAME [--workers N] [--report-only] [--markdown]`:
     run (or resume) the sweep spec at `spec_path`, then `write()` its report
     tables; `--markdown` prints `tables()`, the README's tables."""
-    from gmrl_lite.sweep import Spec, run_sweep
-
     parser = argparse.ArgumentParser(prog=f"python -m gmrl_lite study {name}", description=about)  # fmt: skip
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")  # fmt: skip
     parser.add_argument("--report-only", action="store_true", help="only rewrite the report tables from the finished runs")  # fmt: skip

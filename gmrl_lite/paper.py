@@ -9,6 +9,9 @@ from __future__ import annotations
 
 PAPER_LR = {"wogm": 1e-3, "f-wgm": 2e-3, "u-wgm": 2e-3, "m-wgm": 2e-3, "am-wgm": 2e-3}
 """The robot cell's learning rate per method (GM at twice WOGM's)."""
+PAPER_ETA_START = {"f-wgm": "first_success", "u-wgm": "first_success", "am-wgm": 1500}
+"""Where the robot cell's η schedule starts per method (an episode, or the
+first success)."""
 
 PAPER_MUJOCO = {
     "HalfCheetah-v5": {

@@ -18,6 +18,7 @@ from gmrl_lite.cell_records import (
     spike_ratio,
 )
 from gmrl_lite.config import write_json, write_table
+from gmrl_lite.paper import REPRODUCTION
 from gmrl_lite.sweep import Spec, plan, run_sweep
 
 
@@ -61,7 +62,7 @@ def test_the_report_follows_from_the_finished_runs(tmp_path):
     claims = pd.read_csv(tmp_path / "claims.csv")
     assert (claims.verdict == "too few seeds").all()  # one seed cannot judge a claim
     reproduction = pd.read_csv(tmp_path / "reproduction.csv")
-    assert len(reproduction) == len(cell_study.REPRODUCTION)
+    assert len(reproduction) == len(REPRODUCTION)
     key = summary.key.iloc[0]
     up = read_table(tmp_path / "runs" / key, "updates")
     assert {"episode", "robot", "update_abs_sum", "update_abs_max"} <= set(up.columns)
@@ -128,8 +129,6 @@ def test_compact_run_keeps_the_figures_of_the_full_tables(tmp_path):
 
 
 def test_spike_ratio_measures_the_jump_after_each_recomputation():
-    from gmrl_lite.cell_study import spike_ratio
-
     episodes = np.arange(1, 3001)
     mean = np.ones(len(episodes))
     peak = np.ones(len(episodes))
@@ -146,7 +145,7 @@ def test_spike_ratio_measures_the_jump_after_each_recomputation():
 
 
 def test_reproduction_verdicts_follow_their_comparisons():
-    from gmrl_lite.cell_study import REPRODUCTION, reproduction
+    from gmrl_lite.cell_study import reproduction
 
     claim, parts = REPRODUCTION[0]
 
