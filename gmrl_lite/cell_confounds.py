@@ -29,6 +29,7 @@ from gmrl_lite.cell_study import (
     by_setting,
     claims,
     compare,
+    md_table,
     num,
     report,
     reproduction,
@@ -152,25 +153,20 @@ def confounds_markdown() -> str:
     """The README's tables of the confounds: the paper's claims with the
     learning rate controlled, and each controlled comparison (a − b [CI])."""
     table = pd.read_csv(CONFOUNDS_OUT / "reproduction.csv")
-    lines = [
-        "| " + " | ".join(table.columns) + " |",
-        "|" + " --- |" * len(table.columns),
-    ]
-    lines += [
-        "| " + " | ".join(map(str, r)) + " |" for r in table.itertuples(index=False)
-    ]
+    lines = md_table(list(table.columns), list(table.itertuples(index=False)))
     pairs = pd.read_csv(CONFOUNDS_OUT / "confounds.csv")
     seeds = {k: len(g) for k, g in all_runs().items()}
-    head = ["question", "a", "b", *CONFOUND_FIGURES]
-    lines += ["", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    rows = []
     for (q, a, b), g in pairs.groupby(["question", "a", "b"], sort=False):
-        cells = [q, f"{a} ({seeds.get(a, 0)})", f"{b} ({seeds.get(b, 0)})"]
+        rows.append([q, f"{a} ({seeds.get(a, 0)})", f"{b} ({seeds.get(b, 0)})"])
         for f in CONFOUND_FIGURES:
-            r = g[g.figure == f]
-            cells.append("" if r.empty else f"{num(r.difference.iloc[0])} [{num(r.ci_low.iloc[0])}, "
-                         f"{num(r.ci_high.iloc[0])}] {r.verdict.iloc[0]}")  # fmt: skip
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+            r = g[g.figure == f].iloc[:1]
+            rows[-1] += [
+                f"{num(x.difference)} [{num(x.ci_low)}, {num(x.ci_high)}] {x.verdict}"
+                for x in r.itertuples()
+            ] or [""]
+    head = ["question", "a", "b", *CONFOUND_FIGURES]
+    return "\n".join([*lines, "", *md_table(head, rows)]) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -233,21 +233,23 @@ TABLE_FIGURES = (  # (table.csv figure, README header, digits)
 )
 
 
+def md_table(head: list[str], rows: list[list[object]]) -> list[str]:
+    """The lines of a markdown table."""
+    cells = ["| " + " | ".join(map(str, r)) + " |" for r in [head, *rows]]
+    return [cells[0], "|" + " --- |" * len(head), *cells[1:]]
+
+
 def markdown(root: Path = DEFAULT_OUT) -> str:
     """The README's two tables of the study in `root`: per setting IQM [95 %
     CI], and the paper's claims with their comparisons (ours − other [CI])."""
-    table = pd.read_csv(root / "table.csv")
-    claim_table = pd.read_csv(root / "claims.csv").set_index("claim")
-    head = ["setting", "seeds", *(h for _, h, _ in TABLE_FIGURES)]
-    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
-    for _, r in table.iterrows():
-        cells = [r.setting, str(r.seeds)]
+    rows = []
+    for _, r in pd.read_csv(root / "table.csv").iterrows():
+        rows.append([r.setting, r.seeds])
         for name, _, d in TABLE_FIGURES:
             lo, mid, hi = (r[f"{name}_{k}"] for k in ("lo", "iqm", "hi"))
-            cells.append(f"{mid:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]")
-        lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "| the paper's claim | comparisons that hold | verdict | "
-              "our figures: ours − other [95 % CI] |", "| --- | --- | --- | --- |"]  # fmt: skip
+            rows[-1].append(f"{mid:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]")
+    lines = md_table(["setting", "seeds", *(h for _, h, _ in TABLE_FIGURES)], rows)
+    claim_table, rows = pd.read_csv(root / "claims.csv").set_index("claim"), []
     for _, r in pd.read_csv(root / "reproduction.csv").iterrows():
         parts = dict(REPRODUCTION)[r.claim]
         found = [claim_table.loc[p] for p in parts if p in claim_table.index]
@@ -256,9 +258,16 @@ def markdown(root: Path = DEFAULT_OUT) -> str:
             f"[{num(f.ci_low)}, {num(f.ci_high)}]"
             for f in found
         )
-        held = f"{r.held} of {r.comparisons}"
-        lines.append(f"| {r.claim} | {held} | **{r.verdict}** | {evidence} |")
-    return "\n".join(lines) + "\n"
+        rows.append(
+            [r.claim, f"{r.held} of {r.comparisons}", f"**{r.verdict}**", evidence]
+        )
+    head = [
+        "the paper's claim",
+        "comparisons that hold",
+        "verdict",
+        "our figures: ours − other [95 % CI]",
+    ]
+    return "\n".join([*lines, "", *md_table(head, rows)]) + "\n"
 
 
 def study_cli(argv: list[str] | None, name: str, spec_path: Path,
