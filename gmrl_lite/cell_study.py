@@ -195,16 +195,9 @@ def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
             f"[{f['ci_low']:.3g}, {f['ci_high']:.3g}] → {f['verdict']}"
             for f in found
         )
-        rows.append(
-            {
-                "claim": claim,
-                "comparisons": len(found),
-                "held": held,
-                "verdict": verdict_,
-                "evidence": evidence,
-            }
-        )
-    return pd.DataFrame(rows)
+        rows.append((claim, len(found), held, verdict_, evidence))
+    columns = ["claim", "comparisons", "held", "verdict", "evidence"]
+    return pd.DataFrame(rows, columns=columns)
 
 
 def write_report(root: Path = DEFAULT_OUT, episodes: int = 5000) -> pd.DataFrame:
