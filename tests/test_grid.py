@@ -1,4 +1,4 @@
-"""gmrl_lite.grid: answering sliders from a sweep folder."""
+"""gmrl_lite.results.load_grid: answering sliders from a sweep folder."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The shared figures as a student reads them (gmrl_lite.plots, and the
-plotting code of figures.py and grid.py): plain names instead of column
+plotting code of figures.py and results.py): plain names instead of column
 names, text of at least 9 pt at JupyterLab's width, nothing clipped or
 overlapping, and a "no data" panel, not an exception, for a run with zero
 or one update or episode."""
@@ -445,7 +445,7 @@ def test_paper_figures_of_runs_with_no_or_one_episode(tmp_path, name, n):
         readable(fig)
 
 
-# -- grid.py: a grid point without curves, one bin, no values ---------------------------------
+# -- results.py (grids): a grid point without curves, one bin, no values ---------------------------------
 
 
 @pytest.fixture
