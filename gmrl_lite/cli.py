@@ -6,7 +6,7 @@ dispatches, so a command's options live beside the code they drive:
     train robot-cell ...   gmrl_lite.a2c           (the two-robot A2C)
     train ENV_ID ...       gmrl_lite.ppo           (PPO on Gymnasium envs)
     study robot-cell ...   gmrl_lite.cell_study    (the paper's robot-cell study)
-    study robot-cell-confounds ...  gmrl_lite.cell_confounds  (the same claims, confounds controlled)
+    study robot-cell-confounds ...  gmrl_lite.cell_study  (the same claims, confounds controlled)
     study NAME ...         gmrl_lite.sweep         (a PPO study: sweeps/STUDIES[NAME])
     sweep SPEC ...         gmrl_lite.sweep         (a hyperparameter sweep)
     bench NAME ...         gmrl_lite.bench.NAME    (a benchmark)
@@ -76,10 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             return _run("gmrl_lite.a2c", extra)
         return _run("gmrl_lite.ppo", [args.env, *extra])
     if args.command == "study" and args.name.startswith("robot-cell"):
-        module = (
-            "cell_confounds" if args.name == "robot-cell-confounds" else "cell_study"
-        )
-        return _run(f"gmrl_lite.{module}", [*args.rest, *rest])
+        return _run("gmrl_lite.cell_study", [args.name, *args.rest, *rest])
     if args.command == "study":
         spec = SWEEPS / STUDIES[args.name]
         return _run("gmrl_lite.sweep", [str(spec), *args.rest, *rest])

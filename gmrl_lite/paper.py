@@ -1,7 +1,7 @@
 """The paper's numbers and claims, in one place: its learning rates, its
 MuJoCo table, its Atari claims, and its robot-cell claims with the detailed
 comparisons (setting a against b on one figure) that judge each of them
-(`gmrl_lite.cell_study`, `gmrl_lite.cell_confounds`, `gmrl_lite.results`).
+(`gmrl_lite.cell_study`, `gmrl_lite.results`).
 
 Only plain Python: importing it costs nothing."""
 

@@ -224,7 +224,7 @@ def _runs(means: dict[str, float], seeds: int = 12, spread: float = 10.0) -> dic
 
 
 def test_controlled_verdicts_judge_each_claim_at_equal_learning_rates():
-    from gmrl_lite.cell_confounds import METHODS, confounds, controlled_reproduction
+    from gmrl_lite.cell_study import METHODS, confounds, controlled_reproduction
 
     # GM converges faster than WOGM only through its doubled learning rate:
     # at 2e-3 and at 1e-3 every method converges alike
@@ -272,7 +272,7 @@ def test_controlled_verdicts_judge_each_claim_at_equal_learning_rates():
 def test_the_readme_shows_the_committed_confounds():
     """The README's confounds tables are what `study robot-cell-confounds
     --markdown` renders from data/robot_cell_confounds, line for line."""
-    from gmrl_lite.cell_confounds import confounds_markdown
+    from gmrl_lite.cell_study import confounds_markdown
 
     readme = (cell_study.ROOT / "README.md").read_text()
     lines = confounds_markdown().splitlines()
