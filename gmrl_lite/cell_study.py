@@ -1,12 +1,13 @@
-"""The paper's robot-cell study: its runs, their settings, and the paper's
-claims judged from them (`python -m gmrl_lite study robot-cell`).
+"""The paper's robot-cell study and its confounds: their runs, their
+settings, and the paper's claims judged from them (`python -m gmrl_lite study
+robot-cell`, `... study robot-cell-confounds`).
 
-The runs are the sweep spec `sweeps/robot_cell_study.toml` (WOGM, F-, U-,
-M- and AM-WGM on the paper's 2×10 network, and the robustness runs on a
-3×20 network, 30 seeds each, 5000 training + 4000 test episodes), run by
-the sweep engine into `data/robot_cell/` (results.csv, curves.csv and per
-run `runs/<key>.json` and `runs/<key>/{episodes,updates,layers}.parquet`,
-see `cell_records.compact`; read them with `cell_records.read_table`).  From them this module writes:
+The study's runs are the sweep spec `sweeps/robot_cell_study.toml` (WOGM, F-,
+U-, M- and AM-WGM on the paper's 2×10 network, and the robustness runs on a
+3×20 network, 30 seeds each, 5000 training + 4000 test episodes), run by the
+sweep engine into `data/robot_cell/` (results.csv, curves.csv and per run
+`runs/<key>.json` and `runs/<key>/{episodes,updates,layers}.parquet`, read
+with `cell_records.read_table`).  From them `write_report` writes:
 
 - `summary.csv`: one row per run (group, setting, seed, headline figures,
   spike ratio);
@@ -14,25 +15,29 @@ see `cell_records.compact`; read them with `cell_records.read_table`).  From the
 - `claims.csv`: each detailed comparison, ours − other with a 95 % CI;
 - `reproduction.csv`: the paper's claims, each with its verdict.
 
-The same claims with the confounds controlled: `gmrl_lite.cell_confounds`.
+The study compares the methods in this project's setting: GM at twice WOGM's
+learning rate, 16 cells per update, exploring starts.  The settings of
+`sweeps/robot_cell_confounds.toml` (data/robot_cell_confounds) change one of
+those at a time (issue 20): every method at one learning rate, the mask on
+the gradient, AM-WGM's rule and α, M_ζ from 0, which successes start the
+schedule, the paper's single cell.  From both folders `write_confounds`
+writes, into data/robot_cell_confounds/, `summary.csv` and `table.csv` (as
+above), `confounds.csv` (each controlled comparison, a − b [95 % CI] per
+figure) and `reproduction.csv` (the paper's claims judged in our setting, in
+the paper's single cell and at equal learning rates, with the verdict once
+the learning rate is controlled).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
 
-from gmrl_lite.cell_records import (
-    EMPTY_START,
-    first_empty_start_success,
-    read_table,
-    spike_ratio,
-)
 from gmrl_lite.config import write_table
+from gmrl_lite.paper import COMPARISONS, HIGHER, PAPER_LR, PAPER_SAYS, REPRODUCTION
 from gmrl_lite.stats import (
     bootstrap_ci,
     difference_ci,
@@ -40,6 +45,7 @@ from gmrl_lite.stats import (
     probability_of_improvement,
     verdict,
 )
+from gmrl_lite.sweep import Spec, load, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "sweeps" / "robot_cell_study.toml"
@@ -49,32 +55,16 @@ METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
 
 def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
     """One row per finished run of the study in `root`: key, group, method,
-    λ, network, seed, seconds, the train_* and test_* figures, the first
-    successful episode that started empty (where F-/U-WGM's schedule starts)
-    and the spike ratio at the schedule points from it (as the run's file
-    stores them, else computed from its tables, which then hold every
-    training episode: the form before `cell_records.compact_run`)."""
-    from gmrl_lite.sweep import load
-
+    λ, network, variant, seed, seconds, the train_* and test_* figures, the
+    first successful episode that started empty (where F-/U-WGM's schedule
+    starts) and the spike ratio at the schedule points from it (as the run's
+    file stores them; `cell_records.compact_run` adds them to an older run)."""
     results, _ = load(root)
     rows = []
     for _, r in results.iterrows():
         run = json.loads((root / "runs" / f"{r.key}.json").read_text())
         config, stored = run["config"], run["summary"]
         network = "x".join(map(str, config["body"]))
-        tables = root / "runs" / r.key
-        if {"first_empty_start_success", "spike_ratio"} <= set(stored):
-            start, spikes = stored["first_empty_start_success"], stored["spike_ratio"]
-        else:
-            start = first_empty_start_success(
-                read_table(tables, "episodes", EMPTY_START)
-            )
-            spikes = spike_ratio(
-                read_table(tables, "updates"),
-                start,
-                config["eta_repeat"],
-                config["episodes"],
-            )
         rows.append(
             {
                 "key": r.key,
@@ -85,13 +75,9 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
                 "variant": variant(config),
                 "seed": config["seed"],
                 "seconds": r.seconds,
-                **{
-                    k: r[k]
-                    for k in results.columns
-                    if k.startswith(("train_", "test_"))
-                },
-                "first_empty_start_success": start,
-                "spike_ratio": spikes,
+                **{k: r[k] for k in results if k.startswith(("train_", "test_"))},
+                "first_empty_start_success": stored["first_empty_start_success"],
+                "spike_ratio": stored["spike_ratio"],
             }
         )
     return pd.DataFrame(rows)
@@ -100,8 +86,6 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
 def variant(config: dict) -> str:
     """How a run's config departs from the study's settings (issue 20's
     confounds), e.g. "lr=0.001 placement=grad"; "" for the study's own runs."""
-    from gmrl_lite.a2c import PAPER_LR
-
     method, parts = config["method"], []
     if config.get("lr") is not None and config["lr"] != PAPER_LR[method]:
         parts.append(f"lr={config['lr']:g}")
@@ -134,25 +118,32 @@ def setting(row: pd.Series) -> str:
     return f"{name} {extra}" if isinstance(extra, str) and extra else name
 
 
+def by_setting(
+    summary: pd.DataFrame, episodes_limit: int = 5000
+) -> dict[str, pd.DataFrame]:
+    """The runs of each setting (`setting`), in the order of their first run.
+    A run that never converged (100-episode success rate ≥ 0.9) counts as
+    converging at `episodes_limit` + 1 (`converged`, a censored value)."""
+    converged = summary["train_converged_episode"].fillna(episodes_limit + 1)
+    summary = summary.assign(
+        setting=summary.apply(setting, axis=1), converged=converged
+    )
+    return dict(list(summary.groupby("setting", sort=False)))
+
+
 def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
     """Per setting, over seeds: IQM and 95 % bootstrap CI of the headline
-    figures.  A run that never converged (100-episode success rate ≥ 0.9)
-    counts as converging at `episodes_limit` + 1 (a censored value, so the
-    IQM is a lower bound there)."""
-    summary = summary.copy()
-    summary["setting"] = summary.apply(setting, axis=1)
-    summary["converged"] = summary["train_converged_episode"].fillna(episodes_limit + 1)
+    figures (`converged`: a lower bound where runs never converged)."""
     figures = ("converged", "train_first_success_episode", "test_success_rate",
                "test_reward_scara", "test_task_time_median", "test_wp_per_episode")  # fmt: skip
     rows = []
-    for name, group in summary.groupby("setting", sort=False):
+    for name, group in by_setting(summary, episodes_limit).items():
         row: dict[str, object] = {"setting": name, "seeds": len(group)}
         for col in figures:
             x = group[col].dropna().to_numpy(float)
-            if len(x) == 0:
-                continue
-            lo, hi = bootstrap_ci(x)
-            row[f"{col}_iqm"], row[f"{col}_lo"], row[f"{col}_hi"] = iqm(x), lo, hi
+            if len(x):
+                lo, hi = bootstrap_ci(x)
+                row[f"{col}_iqm"], row[f"{col}_lo"], row[f"{col}_hi"] = iqm(x), lo, hi
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -179,135 +170,13 @@ def compare(
     }  # fmt: skip
 
 
-def by_setting(summary: pd.DataFrame) -> dict[str, pd.DataFrame]:
-    """The runs of each setting (`setting`), with `converged` censored at 5001."""
-    summary = summary.copy()
-    summary["setting"] = summary.apply(setting, axis=1)
-    summary["converged"] = summary["train_converged_episode"].fillna(5001)
-    return {k: g for k, g in summary.groupby("setting")}
-
-
 def claims(summary: pd.DataFrame | dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """The paper's robot-cell claims that a run's summary can judge, each as
-    (ours − other) with a 95 % bootstrap CI and P(improvement).  `summary`:
-    one row per run, or its runs by setting (`by_setting`)."""
+    """Each of the paper's `COMPARISONS` that the runs can judge, as (ours −
+    other) with a 95 % bootstrap CI and P(improvement).  `summary`: one row
+    per run, or its runs by setting (`by_setting`)."""
     by = summary if isinstance(summary, dict) else by_setting(summary)
-    out = []
-
-    def compare_(claim: str, a: str, b: str, col: str, higher: bool) -> None:
-        row = compare(by, claim, a, b, col, higher)
-        if row is not None:
-            out.append(row)
-
-    for m in METHODS[1:]:
-        compare_(
-            f"{m} converges faster than wogm", m, "wogm", "converged", higher=False
-        )
-        compare_(
-            f"{m} collects more test reward than wogm",
-            m,
-            "wogm",
-            "test_reward_scara",
-            higher=True,
-        )
-    for m in ("f-wgm", "u-wgm", "m-wgm"):  # (against wogm: above)
-        compare_(
-            f"am-wgm collects more test reward than {m}",
-            "am-wgm",
-            m,
-            "test_reward_scara",
-            higher=True,
-        )
-    for m in ("wogm", "f-wgm", "u-wgm", "am-wgm"):
-        compare_(
-            f"m-wgm has a shorter test task time than {m}",
-            "m-wgm",
-            m,
-            "test_task_time_median",
-            higher=False,
-        )
-    for m in ("f-wgm", "u-wgm"):
-        compare_(
-            f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)",
-            m,
-            "wogm",
-            "spike_ratio",
-            higher=True,
-        )
-    for name, small, big in (
-        ("wogm", "wogm", "wogm 20x20x20"),
-        ("m-wgm λ=0.5", "m-wgm", "m-wgm 20x20x20 λ=0.5"),
-    ):
-        compare_(
-            f"{name} collects less test reward on 3×20 than on 2×10",
-            small,
-            big,
-            "test_reward_scara",
-            higher=True,
-        )
-        compare_(
-            f"{name} converges later on 3×20 than on 2×10",
-            small,
-            big,
-            "converged",
-            higher=False,
-        )
-    for lam in (0.5, 0.75):
-        big = f"m-wgm 20x20x20 λ={lam}"
-        compare_(
-            f"with 3×20, {big} collects more test reward than wogm 3×20",
-            big,
-            "wogm 20x20x20",
-            "test_reward_scara",
-            higher=True,
-        )
-    return pd.DataFrame(out)
-
-
-REPRODUCTION = (
-    # (the paper's claim, the detailed comparisons (claims()) that test it)
-    (
-        "GM methods converge faster than WOGM",
-        [f"{m} converges faster than wogm" for m in METHODS[1:]],
-    ),
-    (
-        "AM-WGM collects the most reward",
-        [f"am-wgm collects more test reward than {m}" for m in METHODS[:4]],
-    ),
-    (
-        "WOGM collects the least reward",
-        [f"{m} collects more test reward than wogm" for m in METHODS[1:]],
-    ),
-    (
-        "M-WGM gives the best task time",
-        [
-            f"m-wgm has a shorter test task time than {m}"
-            for m in METHODS
-            if m != "m-wgm"
-        ],
-    ),
-    (
-        "F-/U-WGM show gradient spikes at mask updates",
-        [
-            f"{m} shows gradient spikes at mask recomputations (vs wogm at the same points)"
-            for m in ("f-wgm", "u-wgm")
-        ],
-    ),
-    (
-        "a larger network (3×20) hurts WOGM",
-        [
-            "wogm collects less test reward on 3×20 than on 2×10",
-            "wogm converges later on 3×20 than on 2×10",
-        ],
-    ),
-    (
-        "M-WGM beats WOGM on the larger network",
-        [
-            f"with 3×20, m-wgm 20x20x20 λ={lam} collects more test reward than wogm 3×20"
-            for lam in (0.5, 0.75)
-        ],
-    ),
-)
+    rows = [compare(by, *c, HIGHER[c[3]]) for c in COMPARISONS]
+    return pd.DataFrame([r for r in rows if r is not None])
 
 
 def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
@@ -336,16 +205,9 @@ def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
             f"[{f['ci_low']:.3g}, {f['ci_high']:.3g}] → {f['verdict']}"
             for f in found
         )
-        rows.append(
-            {
-                "claim": claim,
-                "comparisons": len(found),
-                "held": held,
-                "verdict": verdict_,
-                "evidence": evidence,
-            }
-        )
-    return pd.DataFrame(rows)
+        rows.append((claim, len(found), held, verdict_, evidence))
+    columns = ["claim", "comparisons", "held", "verdict", "evidence"]
+    return pd.DataFrame(rows, columns=columns)
 
 
 def write_report(root: Path = DEFAULT_OUT, episodes: int = 5000) -> pd.DataFrame:
@@ -374,21 +236,23 @@ TABLE_FIGURES = (  # (table.csv figure, README header, digits)
 )
 
 
+def md_table(head: list[str], rows: list[list[object]]) -> list[str]:
+    """The lines of a markdown table."""
+    cells = ["| " + " | ".join(map(str, r)) + " |" for r in [head, *rows]]
+    return [cells[0], "|" + " --- |" * len(head), *cells[1:]]
+
+
 def markdown(root: Path = DEFAULT_OUT) -> str:
     """The README's two tables of the study in `root`: per setting IQM [95 %
     CI], and the paper's claims with their comparisons (ours − other [CI])."""
-    table = pd.read_csv(root / "table.csv")
-    claim_table = pd.read_csv(root / "claims.csv").set_index("claim")
-    head = ["setting", "seeds", *(h for _, h, _ in TABLE_FIGURES)]
-    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
-    for _, r in table.iterrows():
-        cells = [r.setting, str(r.seeds)]
+    rows = []
+    for _, r in pd.read_csv(root / "table.csv").iterrows():
+        rows.append([r.setting, r.seeds])
         for name, _, d in TABLE_FIGURES:
             lo, mid, hi = (r[f"{name}_{k}"] for k in ("lo", "iqm", "hi"))
-            cells.append(f"{mid:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]")
-        lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "| the paper's claim | comparisons that hold | verdict | "
-              "our figures: ours − other [95 % CI] |", "| --- | --- | --- | --- |"]  # fmt: skip
+            rows[-1].append(f"{mid:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]")
+    lines = md_table(["setting", "seeds", *(h for _, h, _ in TABLE_FIGURES)], rows)
+    claim_table, rows = pd.read_csv(root / "claims.csv").set_index("claim"), []
     for _, r in pd.read_csv(root / "reproduction.csv").iterrows():
         parts = dict(REPRODUCTION)[r.claim]
         found = [claim_table.loc[p] for p in parts if p in claim_table.index]
@@ -397,19 +261,167 @@ def markdown(root: Path = DEFAULT_OUT) -> str:
             f"[{num(f.ci_low)}, {num(f.ci_high)}]"
             for f in found
         )
-        held = f"{r.held} of {r.comparisons}"
-        lines.append(f"| {r.claim} | {held} | **{r.verdict}** | {evidence} |")
-    return "\n".join(lines) + "\n"
+        rows.append(
+            [r.claim, f"{r.held} of {r.comparisons}", f"**{r.verdict}**", evidence]
+        )
+    head = [
+        "the paper's claim",
+        "comparisons that hold",
+        "verdict",
+        "our figures: ours − other [95 % CI]",
+    ]
+    return "\n".join([*lines, "", *md_table(head, rows)]) + "\n"
 
 
-def study_cli(argv: list[str] | None, name: str, spec_path: Path,
-              write: Callable[[], Path], tables: Callable[[], str], about: str) -> int:  # fmt: skip
-    """`python -m gmrl_lite study NAME [--workers N] [--report-only] [--markdown]`:
-    run (or resume) the sweep spec at `spec_path`, then `write()` its report
-    tables; `--markdown` prints `tables()`, the README's tables."""
-    from gmrl_lite.sweep import Spec, run_sweep
+CONFOUNDS_SPEC = ROOT / "sweeps" / "robot_cell_confounds.toml"
+CONFOUNDS_OUT = ROOT / "data" / "robot_cell_confounds"
+CONFOUND_FIGURES = ("converged", "test_reward_scara", "test_task_time_median")
+SIDE = {"reproduced": "a better", "contradicted": "b better",
+        "inconclusive": "no difference shown"}  # fmt: skip
 
-    parser = argparse.ArgumentParser(prog=f"python -m gmrl_lite study {name}", description=about)  # fmt: skip
+
+def confound_pairs() -> list[tuple[str, str, str]]:
+    """(question, a, b): each confound-controlled comparison of setting a with b."""
+    pairs = [("WOGM at GM's learning rate", "wogm lr=0.002", "wogm")]
+    for m in METHODS[1:]:
+        pairs += [("every method at lr 1e-3", f"{m} lr=0.001", "wogm"),
+                  ("every method at lr 2e-3", m, "wogm lr=0.002"),
+                  ("GM at half its learning rate", f"{m} lr=0.001", m)]  # fmt: skip
+    for m in ("f-wgm", "u-wgm", "m-wgm"):
+        pairs += [("mask on the gradient", f"{m} placement=grad", "wogm"),
+                  ("mask on the gradient", f"{m} placement=grad", m)]  # fmt: skip
+    for v in ("rule=paper", "α=0.05", "rule=paper α=0.05"):
+        pairs += [("AM-WGM's rule and α", f"am-wgm {v}", "wogm"),
+                  ("AM-WGM's rule and α", f"am-wgm {v}", "am-wgm")]  # fmt: skip
+    for m in ("m-wgm", "am-wgm"):
+        pairs += [("M_ζ starting at 0", f"{m} M₀=0", "wogm"),
+                  ("M_ζ starting at 0", f"{m} M₀=0", m)]  # fmt: skip
+    for m in ("f-wgm", "u-wgm"):
+        pairs += [("the first success of any start", f"{m} η₀=first_any_success", "wogm"),
+                  ("the first success of any start", f"{m} η₀=first_any_success", m)]  # fmt: skip
+    for start in ("empty", "random"):
+        cell = f"cells=1 start={start}"
+        pairs += [(f"the paper's single cell, {start} starts", f"{m} {cell}", f"wogm {cell}")
+                  for m in METHODS[1:]]  # fmt: skip
+    return pairs
+
+
+def confounds(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Each confound-controlled comparison on each headline figure: a − b
+    [95 % CI], P(a better) and which side the CI says is better."""
+    rows = []
+    for question, a, b in confound_pairs():
+        for col in CONFOUND_FIGURES:
+            row = compare(by, question, a, b, col, HIGHER[col])
+            if row is not None:
+                row["verdict"] = SIDE.get(row["verdict"], row["verdict"])
+                rows.append({"question": row.pop("claim"), **row})
+    return pd.DataFrame(rows)
+
+
+VIEWS = {  # the paper's claims judged again, each method's runs replaced by these
+    "the paper's single cell": {m: f"{m} cells=1 start=empty" for m in METHODS},
+    "every method at lr 1e-3": {m: f"{m} lr=0.001" for m in METHODS[1:]},
+    "every method at lr 2e-3": {"wogm": "wogm lr=0.002"},
+}
+LR_CONTROLLED = ("every method at lr 1e-3", "every method at lr 2e-3")
+
+
+def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Per claim of the paper: what it says, our verdict in the study's setting
+    (16 cells per update, exploring starts, GM at twice WOGM's learning rate),
+    in the paper's single cell, with every method at one learning rate (each
+    of VIEWS, on the 2×10 network), and the verdict with the learning rate
+    controlled: the two equal-rate verdicts if they agree, else "depends on
+    the learning rate"."""
+    ours = reproduction(claims(by)).set_index("claim")
+    table = pd.DataFrame({"claim": ours.index, "paper": [PAPER_SAYS[c] for c in ours.index],
+                          "ours": [f"{r.verdict} ({r.held}/{r.comparisons})" for r in ours.itertuples()]})  # fmt: skip
+    controlled = {c: [] for c in ours.index}
+    for name, swap in VIEWS.items():
+        runs = {m: by[swap.get(m, m)] for m in METHODS if swap.get(m, m) in by}
+        seen = (
+            reproduction(claims(runs)).set_index("claim")
+            if len(runs) == len(METHODS)
+            else None
+        )
+        cells = []
+        for c in ours.index:
+            r = None if seen is None or not seen.loc[c, "comparisons"] else seen.loc[c]
+            cells.append(
+                "not run" if r is None else f"{r.verdict} ({r.held}/{r.comparisons})"
+            )
+            if r is not None and name in LR_CONTROLLED:
+                controlled[c].append(r.verdict)
+        table[name] = cells
+    table["verdict, learning rate controlled"] = [
+        "not controlled" if not v else v[0] if len(set(v)) == 1 else "depends on the learning rate"
+        for v in controlled.values()
+    ]  # fmt: skip
+    return table
+
+
+def all_runs() -> dict[str, pd.DataFrame]:
+    """The runs of the study and of the confound settings, by setting (from
+    the summary.csv each folder's report wrote)."""
+    frames = [pd.read_csv(root / "summary.csv", keep_default_na=True)
+              for root in (DEFAULT_OUT, CONFOUNDS_OUT) if (root / "summary.csv").exists()]  # fmt: skip
+    summary = pd.concat(frames, ignore_index=True)
+    summary["variant"] = summary["variant"].fillna("") if "variant" in summary else ""
+    return by_setting(summary)
+
+
+def write_confounds(episodes: int = 5000) -> pd.DataFrame:
+    """(Re)write CONFOUNDS_OUT's summary.csv, table.csv, confounds.csv and
+    reproduction.csv (the claims with the learning rate controlled)."""
+    summary = summary_frame(CONFOUNDS_OUT)
+    write_table(CONFOUNDS_OUT / "summary.csv", summary)
+    write_table(CONFOUNDS_OUT / "table.csv", report(summary, episodes))
+    by = all_runs()
+    write_table(CONFOUNDS_OUT / "confounds.csv", confounds(by))
+    write_table(CONFOUNDS_OUT / "reproduction.csv", controlled_reproduction(by))
+    return summary
+
+
+def confounds_markdown() -> str:
+    """The README's tables of the confounds: the paper's claims with the
+    learning rate controlled, and each controlled comparison (a − b [CI])."""
+    table = pd.read_csv(CONFOUNDS_OUT / "reproduction.csv")
+    lines = md_table(list(table.columns), list(table.itertuples(index=False)))
+    pairs = pd.read_csv(CONFOUNDS_OUT / "confounds.csv")
+    seeds = {k: len(g) for k, g in all_runs().items()}
+    rows = []
+    for (q, a, b), g in pairs.groupby(["question", "a", "b"], sort=False):
+        rows.append([q, f"{a} ({seeds.get(a, 0)})", f"{b} ({seeds.get(b, 0)})"])
+        for f in CONFOUND_FIGURES:
+            r = g[g.figure == f].iloc[:1]
+            rows[-1] += [
+                f"{num(x.difference)} [{num(x.ci_low)}, {num(x.ci_high)}] {x.verdict}"
+                for x in r.itertuples()
+            ] or [""]
+    head = ["question", "a", "b", *CONFOUND_FIGURES]
+    return "\n".join([*lines, "", *md_table(head, rows)]) + "\n"
+
+
+STUDIES = {  # name: (spec, report folder, write the report, the README's tables)
+    "robot-cell": (SPEC, DEFAULT_OUT, write_report, markdown),
+    "robot-cell-confounds": (
+        CONFOUNDS_SPEC,
+        CONFOUNDS_OUT,
+        write_confounds,
+        confounds_markdown,
+    ),
+}
+
+
+def main(argv: list[str]) -> int:
+    """`python -m gmrl_lite study NAME [--workers N] [--report-only] [--markdown]`
+    (NAME in STUDIES; argv: NAME, then the options): run (or resume) the
+    study's sweep spec, then rewrite its report tables; `--markdown` prints
+    the README's tables."""
+    name, *argv = argv
+    spec_path, out, write, tables = STUDIES[name]
+    parser = argparse.ArgumentParser(prog=f"python -m gmrl_lite study {name}", description=__doc__.split("\n\n")[0])  # fmt: skip
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")  # fmt: skip
     parser.add_argument("--report-only", action="store_true", help="only rewrite the report tables from the finished runs")  # fmt: skip
     parser.add_argument("--markdown", action="store_true", help="print the README's tables of the committed runs")  # fmt: skip
@@ -423,17 +435,8 @@ def study_cli(argv: list[str] | None, name: str, spec_path: Path,
     if not args.report_only:
         spec = Spec.from_file(spec_path)
         spec.out = ROOT / spec.out
-        command = ["python", "-m", "gmrl_lite", "study", name, *(argv or [])]
+        command = ["python", "-m", "gmrl_lite", "study", name, *argv]
         run_sweep(spec, workers=args.workers, progress=not args.no_progress, command=command)  # fmt: skip
-    print(write())
+    write()
+    print(out / "reproduction.csv")
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """`python -m gmrl_lite study robot-cell ...` (see `study_cli`)."""
-
-    def write() -> Path:
-        write_report(DEFAULT_OUT)
-        return DEFAULT_OUT / "reproduction.csv"
-
-    return study_cli(argv, "robot-cell", SPEC, write, markdown, __doc__.split("\n")[0])
