@@ -2,17 +2,12 @@
 
 A fixed random *teacher* network labels Gaussian inputs; a *student* with the
 paper's robot-cell body (2 × 10, Sigmoid) learns to imitate it by mean squared
-error, trained by :class:`gmrl_lite.GMAdam` with any of the GM methods.
-
-Schedules in steps.  GM's schedules count *iterations* η (episodes in the
-robot cell); here one iteration is one **epoch** (a pass over the training
-set, ``n_train // batch_size`` optimizer steps), and :func:`train_supervised`
-calls ``opt.end_iteration()`` at the end of every epoch.  So ``eta_start=2,
-eta_repeat=2`` makes F-WGM and U-WGM compute their first mask at the first
-step of epoch 3 and recompute it every second epoch after that.
-
-Every method sees the same initial weights and the same mini-batches for a
-given seed, so the curves differ only by what the mask does.
+error, trained by :class:`gmrl_lite.GMAdam` with any of the GM methods.  One
+GM iteration η is one **epoch** (``n_train // batch_size`` steps), so
+``eta_start=2, eta_repeat=2`` makes F-/U-WGM compute their first mask at the
+first step of epoch 3 and recompute it every second epoch after that.  Every
+method sees the same initial weights and mini-batches for a given seed, so
+the curves differ only by what the mask does.
 """
 
 from __future__ import annotations
@@ -83,6 +78,10 @@ def _batches(task: Task, batch_size: int, seed: int):
         epoch += 1
 
 
+def _flat(tensors: list[Tensor]) -> Tensor:
+    return torch.cat([t.detach().flatten() for t in tensors])
+
+
 def adam_direction(opt: torch.optim.Optimizer, p: Tensor) -> Tensor:
     """Adam's update direction u = m̂ / (√v̂ + ε) of parameter `p` after the
     last step (what GM masks with placement="update")."""
@@ -103,19 +102,14 @@ def snapshot_layer(
     lr: float = 1e-2,
     batch_size: int = 32,
 ) -> tuple[Tensor, Tensor]:
-    """Train the student with plain Adam for `steps` steps and return the
-    weights W and Adam's direction u of one layer: the raw material of a mask."""
-    torch.set_num_threads(1)
-    task, model = make_task(seed), make_student(seed)
-    opt = GMAdam(model.named_parameters(), lr=lr, method="wogm")
-    batches = _batches(task, batch_size, seed)
-    for _ in range(steps):
-        _, x, y = next(batches)
-        opt.zero_grad()
-        nn.functional.mse_loss(model(x), y).backward()
-        opt.step()
-    p = dict(model.named_parameters())[layer]
-    return p.detach().clone(), adam_direction(opt, p).clone()
+    """Train the student with plain Adam (WOGM) for `steps` steps and return
+    the weights W and Adam's direction u of one layer: a mask's raw material."""
+    state: dict = {}
+    train_supervised(
+        "wogm", steps=steps, seed=seed, lr=lr, batch_size=batch_size, state=state
+    )
+    p = dict(state["model"].named_parameters())[layer]
+    return p.detach().clone(), adam_direction(state["optimizer"], p).clone()
 
 
 def train_supervised(
@@ -133,11 +127,8 @@ def train_supervised(
     state: dict | None = None,
     **gm_kwargs: object,
 ) -> pd.DataFrame:
-    """Train the student on the teacher task with `GMAdam(method=...)`.
-
-    One iteration η is one epoch (``opt.end_iteration()`` after every
-    epoch), so `eta_start` and `eta_repeat` are in epochs.  Returns one row
-    per optimizer step with columns
+    """Train the student on the teacher task with `GMAdam(method=...)`, one
+    GM iteration per epoch.  Returns one row per optimizer step with columns
 
     - ``step``, ``epoch``, ``method``;
     - ``loss`` (of the mini-batch, before the step), ``test_loss`` (after it);
@@ -161,67 +152,45 @@ def train_supervised(
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
     torch.set_num_threads(1)
     task, model = make_task(seed), make_student(seed)
-    opt = GMAdam(
-        model.named_parameters(),
-        lr=lr,
-        method=method,
-        lam=lam,
-        zeta=zeta,
-        eta_start=eta_start,
-        eta_repeat=eta_repeat,
-        placement=placement,
-        **gm_kwargs,
-    )
-    params = [p for p in model.parameters()]
+    gm = dict(lr=lr, method=method, lam=lam, zeta=zeta, placement=placement)
+    gm.update(eta_start=eta_start, eta_repeat=eta_repeat, **gm_kwargs)
+    opt = GMAdam(model.named_parameters(), **gm)
+    params = list(model.parameters())
     numel = sum(p.numel() for p in params)
     batches = _batches(task, batch_size, seed)
-    rows = []
-    epoch = 0
+    rows, epoch = [], 0
     for step in range(1, steps + 1):
         batch_epoch, x, y = next(batches)
         if batch_epoch != epoch:  # an epoch (one GM iteration) has ended
             opt.end_iteration()
             epoch = batch_epoch
-        before = [p.detach().clone() for p in params]
+        before = _flat(params)
         opt.zero_grad()
         loss = nn.functional.mse_loss(model(x), y)
         loss.backward()
         opt.step()
         with torch.no_grad():
             test_loss = nn.functional.mse_loss(model(task.x_test), task.y_test)
-            changed = [p != b for p, b in zip(params, before, strict=True)]
-            moved = sum(int(c.sum()) for c in changed) / numel
-            masks = [opt.state[p].get("mask") for p in params]
-            masked = sum(int((m == 0).sum()) for m in masks if m is not None)
-            masked_moved = (
-                sum(
-                    int((c & (m == 0)).sum())
-                    for c, m in zip(changed, masks, strict=True)
-                    if m is not None
-                )
-                / masked
-                if masked
-                else float("nan")
+            changed = _flat(params) != before
+            masked = (
+                _flat([opt.state[p].get("mask", torch.ones_like(p)) for p in params])
+                == 0
             )
+        n_masked = int(masked.sum())
         meas = opt.measurements()
-        layers = meas["layers"]
-        rows.append(
-            {
-                "step": step,
-                "epoch": epoch,
-                "method": method,
-                "loss": loss.item(),
-                "test_loss": float(test_loss),
-                "lam": meas["lam"],
-                "eta": meas["eta"],
-                "update_abs_sum": meas["update_abs_sum"],
-                "active": sum(m["active_mask"] * m["numel"] for m in layers) / numel,
-                "mean_momentum": sum(m["mean_momentum"] * m["numel"] for m in layers)
-                / numel,
-                "moved": moved,
-                "masked_moved": masked_moved,
-            }
+        row = dict(step=step, epoch=epoch, method=method, loss=loss.item())
+        row["test_loss"] = float(test_loss)
+        row.update({k: meas[k] for k in ("lam", "eta", "update_abs_sum")})
+        for column, key in (
+            ("active", "active_mask"),
+            ("mean_momentum", "mean_momentum"),
+        ):
+            row[column] = sum(m[key] * m["numel"] for m in meas["layers"]) / numel
+        row["moved"] = int(changed.sum()) / numel
+        row["masked_moved"] = (
+            int((changed & masked).sum()) / n_masked if n_masked else float("nan")
         )
+        rows.append(row)
     if state is not None:
         state.update(model=model, optimizer=opt)
     return pd.DataFrame(rows)

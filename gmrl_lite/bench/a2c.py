@@ -14,8 +14,10 @@ import argparse
 import dataclasses
 import statistics
 import time
+from functools import partial
 
 from gmrl_lite.a2c import A2CConfig, train
+from gmrl_lite.bench import rounds
 from gmrl_lite.optim import METHODS
 
 
@@ -23,30 +25,19 @@ def cell_steps_per_second(config: A2CConfig, blocks: list[tuple[int, ...]]) -> f
     """Training cell-steps per second of `config` over `blocks` trained in turn."""
     started, steps = time.perf_counter(), 0
     for block in blocks:
-        results = train(
-            dataclasses.replace(config, seed=block[0], block=block),
-            progress=False,
+        runs = train(
+            dataclasses.replace(config, seed=block[0], block=block), progress=False
         )
-        steps += sum(int(r.episodes.steps.sum()) for r in results)
+        steps += sum(int(r.episodes.steps.sum()) for r in runs)
     return steps / (time.perf_counter() - started)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m gmrl_lite bench a2c", description=__doc__.split("\n")[0]
-    )
-    parser.add_argument(
-        "--sizes", default="10,50", help="batch sizes S (default 10,50)"
-    )
-    parser.add_argument(
-        "--episodes",
-        type=int,
-        default=200,
-        help="training episodes per run (default 200)",
-    )
-    parser.add_argument(
-        "--repeats", type=int, default=3, help="rounds per size (median; default 3)"
-    )
+    """Print the table and the speedup line; returns 0."""
+    parser = argparse.ArgumentParser(prog="python -m gmrl_lite bench a2c")
+    parser.add_argument("--sizes", default="10,50", help="batch sizes S, comma list")
+    parser.add_argument("--episodes", type=int, default=200, help="episodes per run")
+    parser.add_argument("--repeats", type=int, default=3, help="rounds (median)")
     parser.add_argument("--method", default="m-wgm", choices=METHODS)
     args = parser.parse_args(argv)
     try:
@@ -57,23 +48,21 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--sizes, --episodes and --repeats must be >= 1")
     config = A2CConfig(method=args.method, episodes=args.episodes, test_episodes=0)
     train(config, progress=False)  # warm up
-    print(f"A2C on the robot cell, {args.method}, {config.num_envs} cells per run, "
-          f"{args.episodes} training episodes per run, 1 torch thread; "
-          f"median of {args.repeats} alternating rounds")  # fmt: skip
+    print(
+        f"A2C on the robot cell, {args.method}, {config.num_envs} cells per run, "
+        f"{args.episodes} training episodes per run, 1 torch thread; "
+        f"median of {args.repeats} alternating rounds"
+    )
     print(f"{'S':>4} {'batch steps/s':>14} {'one at a time':>14} {'speedup':>8}")
-    first = None
+    speedups = []
     for S in sizes:
-        seeds = tuple(range(S))
-        batch, single, ratio = [], [], []
-        for _ in range(args.repeats):
-            batch.append(cell_steps_per_second(config, [seeds]))
-            single.append(cell_steps_per_second(config, [(s,) for s in seeds]))
-            ratio.append(batch[-1] / single[-1])
-        speedup = statistics.median(ratio)
-        first = speedup if first is None else first
-        print(
-            f"{S:>4} {statistics.median(batch):>14,.0f} {statistics.median(single):>14,.0f} {speedup:>8.2f}"
-        )
-    print(f"one run alone: {statistics.median(single):,.0f} cell-steps/s")
-    print(f"a2c_batch_speedup={first:.2f}")
+        blocks = {"batch": [tuple(range(S))], "single": [(s,) for s in range(S)]}
+        speed = partial(cell_steps_per_second, config)
+        t = rounds({k: partial(speed, b) for k, b in blocks.items()}, args.repeats)
+        ratio = [b / s for b, s in zip(t["batch"], t["single"], strict=True)]
+        speedups.append(statistics.median(ratio))
+        batch, single = statistics.median(t["batch"]), statistics.median(t["single"])
+        print(f"{S:>4} {batch:>14,.0f} {single:>14,.0f} {speedups[-1]:>8.2f}")
+    print(f"one run alone: {single:,.0f} cell-steps/s")
+    print(f"a2c_batch_speedup={speedups[0]:.2f}")
     return 0

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import time
 from typing import Any
 
@@ -51,6 +50,7 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
     def schedule(value: float, on: bool):
         return (lambda progress: progress * value) if on else value
 
+    net = [cfg.hidden] * cfg.layers
     return dict(
         n_steps=cfg.num_steps,
         batch_size=cfg.minibatch_size,
@@ -66,7 +66,7 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
         normalize_advantage=cfg.norm_adv,
         target_kl=cfg.target_kl,
         policy_kwargs=dict(
-            net_arch=dict(pi=[cfg.hidden] * cfg.layers, vf=[cfg.hidden] * cfg.layers),
+            net_arch=dict(pi=net, vf=net),
             activation_fn=nn.Tanh,
             ortho_init=cfg.ortho_init,
             log_std_init=cfg.log_std_init,
@@ -74,8 +74,8 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
     )
 
 
-def run_sb3(cfg: ppo.Config, eval_episodes: int = 10) -> dict[str, Any]:
-    """Train SB3's PPO with `cfg`'s hyperparameters; (sps, final eval return)."""
+def run_sb3(cfg: ppo.Config, eval_episodes: int = 10) -> tuple[float, float]:
+    """Train SB3's PPO with `cfg`'s hyperparameters: (sps, final eval return)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -83,20 +83,16 @@ def run_sb3(cfg: ppo.Config, eval_episodes: int = 10) -> dict[str, Any]:
     from stable_baselines3.common.vec_env import VecNormalize
 
     env = make_vec_env(cfg.env_id, n_envs=cfg.num_envs, seed=cfg.seed)
+    norm = dict(norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward, gamma=cfg.gamma)
     if cfg.norm_obs or cfg.norm_reward:
         env = VecNormalize(
-            env,
-            norm_obs=cfg.norm_obs,
-            norm_reward=cfg.norm_reward,
-            clip_obs=cfg.clip_obs,
-            clip_reward=cfg.clip_reward,
-            gamma=cfg.gamma,
+            env, clip_obs=cfg.clip_obs, clip_reward=cfg.clip_reward, **norm
         )
     model = PPO("MlpPolicy", env, seed=cfg.seed, device="cpu", **sb3_kwargs(cfg))
     model.set_logger(Logger(None, []))  # no output: SB3 would make a /tmp folder
     start = time.perf_counter()
     model.learn(cfg.total_timesteps)
-    wall = time.perf_counter() - start
+    sps = model.num_timesteps / (time.perf_counter() - start)
     eval_env = make_vec_env(cfg.env_id, n_envs=1, seed=10_000 + cfg.seed)
     if isinstance(env, VecNormalize):
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
@@ -108,33 +104,67 @@ def run_sb3(cfg: ppo.Config, eval_episodes: int = 10) -> dict[str, Any]:
         deterministic=True,
         return_episode_rewards=True,
     )
-    return {
-        "sps": model.num_timesteps / wall,
-        "final_eval_return": float(np.mean(returns)),
-    }
+    return sps, float(np.mean(returns))
 
 
-def run_ours(cfg: ppo.Config) -> dict[str, Any]:
+def run_ours(cfg: ppo.Config) -> tuple[float, float]:
+    """Train our PPO: (sps, final eval return)."""
     s = ppo.run(cfg)
-    return {
-        "sps": s["sps"],
-        "final_eval_return": s["final_eval_return"],
-        "evals": [(e["global_step"], e["eval_return"]) for e in s["evals"]],
-    }
+    return s["sps"], s["final_eval_return"]
 
 
-def no_worse(ours: list[float], theirs: list[float]) -> dict[str, Any]:
-    """One-sided Mann-Whitney U of H1 'ours < SB3'; no worse if p >= 0.05."""
+def compare(name: str, seeds: int, steps: int) -> dict[str, Any]:
+    """Ours (WOGM), SB3 and our M-WGM on each seed of one set, interleaved;
+    the median sps ratio, GM's overhead and the Mann-Whitney test."""
     from scipy.stats import mannwhitneyu
 
-    if len(set(ours + theirs)) == 1:
-        p = 1.0
-    else:
-        p = float(mannwhitneyu(ours, theirs, alternative="less").pvalue)
-    return {"p_ours_worse": p, "no_worse": p >= 0.05}
+    env_id, preset, _ = SETS[name]
+    runs = []
+    for seed in range(1, seeds + 1):
+        base = dict(
+            env_id=env_id, preset=preset, seed=seed, total_timesteps=steps, eval_every=0
+        )
+        results = {
+            "ours": run_ours(ppo.make_config(method="wogm", **base)),
+            "sb3": run_sb3(ppo.make_config(method="wogm", **base)),
+            "m-wgm": run_ours(ppo.make_config(method="m-wgm", **base)),
+        }
+        runs.append(
+            {
+                "seed": seed,
+                **{f"{k}_sps": v[0] for k, v in results.items()},
+                **{f"{k}_return": v[1] for k, v in results.items()},
+            }
+        )
+        (s, r), (s3, r3), (sg, _) = results.values()
+        print(
+            f"{name} seed {seed}: ours {s:.0f} sps, return {r:.1f}; "
+            f"sb3 {s3:.0f} sps, return {r3:.1f}; m-wgm {sg:.0f} sps",
+            flush=True,
+        )
+    ours, sb3 = [r["ours_return"] for r in runs], [r["sb3_return"] for r in runs]
+    same = len(set(ours + sb3)) == 1
+    p = 1.0 if same else float(mannwhitneyu(ours, sb3, alternative="less").pvalue)
+    return {
+        "env_id": env_id,
+        "preset": preset,
+        "steps": steps,
+        "sps_ratio_median": statistics.median(
+            r["ours_sps"] / r["sb3_sps"] for r in runs
+        ),
+        "gm_overhead_median": statistics.median(
+            1 - r["m-wgm_sps"] / r["ours_sps"] for r in runs
+        ),
+        "ours_return_mean": float(np.mean(ours)),
+        "sb3_return_mean": float(np.mean(sb3)),
+        "p_ours_worse": p,
+        "no_worse": p >= 0.05,
+        "runs": runs,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Print a line per run and per set, then the ratio line; returns 0."""
     p = argparse.ArgumentParser(
         prog="python -m gmrl_lite bench ppo", description=__doc__.split("\n\n")[0]
     )
@@ -153,103 +183,45 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--json", default=None, help="also write the figures to this JSON file"
     )
-    args = p.parse_args(sys.argv[1:] if argv is None else argv)
+    args = p.parse_args(argv)
     sets = [s for s in args.sets.split(",") if s]
-    bad = [s for s in sets if s not in SETS]
-    if bad or not sets:
-        print(
-            f"error: --sets must name some of {list(SETS)}, got {args.sets!r}",
-            file=sys.stderr,
-        )
-        return 2
+    if not sets or not set(sets) <= set(SETS):
+        p.error(f"--sets must name some of {list(SETS)}, got {args.sets!r}")
     if args.seeds < 1 or args.cartpole_seeds < 0:
-        print("error: --seeds must be >= 1 and --cartpole-seeds >= 0", file=sys.stderr)
-        return 2
+        p.error("--seeds must be >= 1 and --cartpole-seeds >= 0")
     if args.quick:
         args.cartpole_steps, args.mujoco_steps = 4096, 4096
         args.cartpole_seeds = min(args.cartpole_seeds, 1)
     torch.set_num_threads(1)
     steps = {"cartpole": args.cartpole_steps, "mujoco": args.mujoco_steps}
     report: dict[str, Any] = {"seeds": args.seeds, "sets": {}}
-    ratios = []
     for name in sets:
-        env_id, preset, _ = SETS[name]
-        rows = []
-        for seed in range(1, args.seeds + 1):
-            base = dict(
-                env_id=env_id,
-                preset=preset,
-                seed=seed,
-                total_timesteps=steps[name],
-                eval_every=0,
-            )
-            ours = run_ours(ppo.make_config(method="wogm", **base))
-            theirs = run_sb3(ppo.make_config(method="wogm", **base))
-            gm = run_ours(ppo.make_config(method="m-wgm", **base))
-            rows.append({"seed": seed, "ours": ours, "sb3": theirs, "m-wgm": gm})
-            print(
-                f"{name} seed {seed}: ours {ours['sps']:.0f} sps, return {ours['final_eval_return']:.1f}; "
-                f"sb3 {theirs['sps']:.0f} sps, return {theirs['final_eval_return']:.1f}; "
-                f"m-wgm {gm['sps']:.0f} sps",
-                flush=True,
-            )
-        ratio = statistics.median(r["ours"]["sps"] / r["sb3"]["sps"] for r in rows)
-        overhead = statistics.median(
-            1 - r["m-wgm"]["sps"] / r["ours"]["sps"] for r in rows
-        )
-        test = no_worse(
-            [r["ours"]["final_eval_return"] for r in rows],
-            [r["sb3"]["final_eval_return"] for r in rows],
-        )
-        entry = {
-            "env_id": env_id,
-            "preset": preset,
-            "steps": steps[name],
-            "sps_ratio_median": ratio,
-            "gm_overhead_median": overhead,
-            "ours_return_mean": float(
-                np.mean([r["ours"]["final_eval_return"] for r in rows])
-            ),
-            "sb3_return_mean": float(
-                np.mean([r["sb3"]["final_eval_return"] for r in rows])
-            ),
-            **test,
-            "runs": [
-                {
-                    "seed": r["seed"],
-                    **{f"{k}_sps": r[k]["sps"] for k in ("ours", "sb3", "m-wgm")},
-                    **{
-                        f"{k}_return": r[k]["final_eval_return"]
-                        for k in ("ours", "sb3", "m-wgm")
-                    },
-                }
-                for r in rows
-            ],
-        }
+        e = report["sets"][name] = compare(name, args.seeds, steps[name])
         print(
-            f"{name}: ppo_sps_vs_sb3 {ratio:.2f} (median of {len(rows)}), "
-            f"return ours {entry['ours_return_mean']:.1f} vs sb3 {entry['sb3_return_mean']:.1f} "
-            f"(p ours worse {test['p_ours_worse']:.3f}: {'no worse' if test['no_worse'] else 'WORSE'}), "
-            f"gm_overhead {overhead:+.1%}",
+            f"{name}: ppo_sps_vs_sb3 {e['sps_ratio_median']:.2f} (median of {args.seeds}), "
+            f"return ours {e['ours_return_mean']:.1f} vs sb3 {e['sb3_return_mean']:.1f} "
+            f"(p ours worse {e['p_ours_worse']:.3f}: {'no worse' if e['no_worse'] else 'WORSE'}), "
+            f"gm_overhead {e['gm_overhead_median']:+.1%}",
             flush=True,
         )
-        report["sets"][name] = entry
-        ratios.append(ratio)
     if "cartpole" in sets and args.cartpole_seeds:
-        reached = 0
-        finals = []
+        finals, reached = [], 0
         for seed in range(1, args.cartpole_seeds + 1):
-            cfg = ppo.make_config(
-                env_id="CartPole-v1",
-                preset="sb3-cartpole",
-                method="wogm",
-                seed=seed,
-                total_timesteps=min(args.cartpole_steps, 100_000),
-                eval_every=10_000,
+            s = ppo.run(
+                ppo.make_config(
+                    env_id="CartPole-v1",
+                    preset="sb3-cartpole",
+                    method="wogm",
+                    seed=seed,
+                    total_timesteps=min(args.cartpole_steps, 100_000),
+                    eval_every=10_000,
+                )
             )
-            s = run_ours(cfg)
-            hit = any(r >= 475 for st, r in s["evals"] if st <= 100_000)
-            reached += hit
+            reached += any(
+                e["eval_return"] >= 475
+                for e in s["evals"]
+                if e["global_step"] <= 100_000
+            )
             finals.append(s["final_eval_return"])
         report["cartpole_475"] = {
             "reached": reached,
@@ -257,14 +229,15 @@ def main(argv: list[str] | None = None) -> int:
             "final_eval_returns": finals,
         }
         print(
-            f"cartpole: eval return >= 475 within 100k steps in {reached} of "
-            f"{args.cartpole_seeds} seeds (final evals {', '.join(f'{x:.0f}' for x in finals)})",
+            f"cartpole: eval return >= 475 within 100k steps in {reached} of {args.cartpole_seeds} "
+            f"seeds (final evals {', '.join(f'{x:.0f}' for x in finals)})",
             flush=True,
         )
-    overall = min(ratios)
-    report["ppo_sps_vs_sb3"] = overall
+    report["ppo_sps_vs_sb3"] = min(
+        e["sps_ratio_median"] for e in report["sets"].values()
+    )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(report, f, indent=1)
-    print(f"ppo_sps_vs_sb3={overall:.2f}")
+    print(f"ppo_sps_vs_sb3={report['ppo_sps_vs_sb3']:.2f}")
     return 0
