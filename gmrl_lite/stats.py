@@ -126,12 +126,7 @@ def iqm_band(
 
 # -- the multi-task metrics of Agarwal et al. 2021 (rliable's definitions) ----
 
-TaskScores = (
-    Mapping[str, Sequence[float]]
-    | Sequence[Sequence[float]]
-    | np.ndarray
-    | pd.DataFrame
-)
+TaskScores = Mapping[str, Sequence[float]] | Sequence[Sequence[float]] | ArrayLike
 """Runs per task: {task: runs}, [runs of task 0, runs of task 1, ...], or a
 (runs × tasks) array or wide DataFrame (one column per task)."""
 
@@ -150,14 +145,10 @@ _AGGREGATE_FNS: dict[str, Callable[[list[np.ndarray], float], np.ndarray]] = {
         [np.maximum(gamma - t, 0.0).mean(axis=-1) for t in ts], axis=-1
     ).mean(axis=-1),
 }
-AGGREGATES = tuple(_AGGREGATE_FNS)
-"""The statistics `aggregate`, `stratified_bootstrap_ci` and `aggregate_table`
-know."""
+AGGREGATES = tuple(_AGGREGATE_FNS)  # what aggregate and its CIs know
 
 
-def _check(
-    level: float = 0.5, n_resamples: int = 1, stat: object = "mean", name: str = "stat"
-) -> None:
+def _check(level=0.5, n_resamples=1, stat="mean", name="stat") -> None:
     if not isinstance(stat, str) or stat not in _AGGREGATE_FNS:
         allowed = ", ".join(repr(s) for s in AGGREGATES)
         raise ValueError(f"{name} must be one of {allowed}; got {stat!r}")
@@ -167,38 +158,25 @@ def _check(
         raise ValueError(f"n_resamples must be a positive integer; got {n_resamples!r}")
 
 
-def _per_task(scores: TaskScores, name: str) -> tuple[list[str], list[np.ndarray]]:
-    """Task names and 1-D float arrays of runs, validated."""
+def _per_task(scores: TaskScores, name: str) -> dict[str, np.ndarray]:
+    """{task: 1-D float array of its runs}, validated; unnamed tasks are "0", "1"..."""
     if isinstance(scores, pd.DataFrame):  # wide: one column per task
         scores = {c: scores[c].to_numpy() for c in scores}
-    if isinstance(scores, str | bytes):
-        raise ValueError(f"{name} must hold scores per task; got a string")
-    if isinstance(scores, np.ndarray) and scores.ndim != 2:
-        raise ValueError(
-            f"{name} as an array must be 2-D (runs × tasks); got shape "
-            f"{scores.shape} (for one task's runs pass [runs])"
-        )
-    if isinstance(scores, Mapping):
-        names, raw = [str(k) for k in scores], list(scores.values())
-    else:
-        is_array = isinstance(scores, np.ndarray)
-        raw = list(np.asarray(scores, float).T if is_array else scores)
-        names = [str(i) for i in range(len(raw))]
+    if isinstance(scores, np.ndarray):  # (runs × tasks)
+        scores = list(np.asarray(scores, float).T)
+    raw = scores if isinstance(scores, Mapping) else dict(enumerate(scores))
     if not raw:
         raise ValueError(f"{name} is empty: give at least one task with runs")
-    tasks = []
-    for task, runs in zip(names, raw, strict=True):
+    tasks = {}
+    for task, runs in raw.items():
         try:
-            arr = np.asarray(runs, float)
+            tasks[str(task)] = arr = np.asarray(runs, float)
         except (TypeError, ValueError) as e:
             raise ValueError(f"{name}: task {task!r} has non-numeric scores") from e
         if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
-            raise ValueError(
-                f"{name}: task {task!r} must be a non-empty 1-D sequence "
-                f"of finite run scores; got shape {arr.shape}"
-            )
-        tasks.append(arr)
-    return names, tasks
+            msg = "must be a non-empty 1-D sequence of finite run scores"
+            raise ValueError(f"{name}: task {task!r} {msg}; got shape {arr.shape}")
+    return tasks
 
 
 def _stratified(samples, fn, level, n_resamples, seed):
@@ -234,13 +212,8 @@ def aggregate(scores: ArrayLike, stat: str = "iqm", gamma: float = 1.0) -> float
     A 1-D array is one score per task, so every statistic is its plain form."""
     _check(stat=stat)
     arr = np.asarray(scores, float)
-    arr = arr[None, :] if arr.ndim == 1 else arr
-    if arr.ndim != 2 or arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise ValueError(
-            "scores must be a non-empty 1-D or 2-D (runs × tasks) "
-            f"array of finite values; got shape {arr.shape}"
-        )
-    return float(_AGGREGATE_FNS[stat](list(arr.T), float(gamma)))
+    tasks = _per_task(arr[None, :] if arr.ndim == 1 else arr, "scores")
+    return float(_AGGREGATE_FNS[stat](list(tasks.values()), float(gamma)))
 
 
 def stratified_bootstrap_ci(
@@ -256,7 +229,7 @@ def stratified_bootstrap_ci(
     each task (never across), so the CI reflects run-to-run noise with the
     task set held fixed."""
     _check(level, n_resamples, stat)
-    _, tasks = _per_task(scores_by_task, "scores_by_task")
+    tasks = list(_per_task(scores_by_task, "scores_by_task").values())
     fn = _AGGREGATE_FNS[stat]
     out = _stratified(tasks, lambda ts: fn(ts, float(gamma)), level, n_resamples, seed)
     return tuple(float(v) for v in out)
@@ -272,29 +245,20 @@ def probability_of_improvement_ci(
     """(point, low, high) of the probability that a run of A beats a run of B
     on the same task, P(X > Y) + ½ P(X = Y), averaged over tasks (rliable's
     `probability_of_improvement`); the CI resamples A's and B's runs
-    independently within each task. 0.5 means no difference. Mappings pair
-    the tasks by name, sequences by position."""
+    independently within each task. 0.5 means no difference. Tasks pair
+    by name (mappings), or by position (sequences)."""
     _check(level, n_resamples)
-    names_a, a = _per_task(a_by_task, "a_by_task")
-    names_b, b = _per_task(b_by_task, "b_by_task")
-    keyed = isinstance(a_by_task, Mapping | pd.DataFrame)
-    if keyed != isinstance(b_by_task, Mapping | pd.DataFrame):
-        raise ValueError(
-            "a_by_task and b_by_task must both be keyed by task "
-            "(mapping or DataFrame) or both per-task sequences"
-        )
-    if (set(names_a) != set(names_b)) if keyed else len(a) != len(b):
-        raise ValueError(
-            f"b_by_task must have the tasks of a_by_task: {names_b} vs {names_a}"
-        )
-    if keyed:
-        b = [dict(zip(names_b, b, strict=True))[n] for n in names_a]
+    a = _per_task(a_by_task, "a_by_task")
+    b = _per_task(b_by_task, "b_by_task")
+    if set(a) != set(b):
+        raise ValueError(f"b_by_task must have the tasks of a_by_task; got {[*b]}")
+    samples = [*a.values(), *(b[task] for task in a)]
     k = len(a)
 
     def fn(s: list[np.ndarray]) -> np.ndarray:
         return np.stack([_poi(s[i], s[k + i]) for i in range(k)], axis=-1).mean(axis=-1)
 
-    return tuple(float(v) for v in _stratified(a + b, fn, level, n_resamples, seed))
+    return tuple(float(v) for v in _stratified(samples, fn, level, n_resamples, seed))
 
 
 def performance_profile(
@@ -309,12 +273,10 @@ def performance_profile(
     equally, with stratified-bootstrap CI bands. A curve that lies above
     another everywhere dominates it; columns tau, fraction, low, high."""
     _check(level, n_resamples)
-    _, tasks = _per_task(scores_by_task, "scores_by_task")
+    tasks = list(_per_task(scores_by_task, "scores_by_task").values())
     t = np.atleast_1d(np.asarray(taus, float))
     if t.ndim != 1 or t.size == 0 or not np.all(np.isfinite(t)):
-        raise ValueError(
-            f"taus must be a non-empty 1-D sequence of finite values; got {taus!r}"
-        )
+        raise ValueError(f"taus must be finite numbers, at least one; got {taus!r}")
 
     def fn(samples: list[np.ndarray]) -> np.ndarray:
         above = [(s[..., :, None] > t).mean(axis=-2) for s in samples]
@@ -349,9 +311,7 @@ def aggregate_table(
         missing = [c for c in cols if c not in df.columns]
         if missing or not cols and arg == "by":
             raise ValueError(f"{arg} must name column(s) of df; no column(s) {missing}")
-    if not stat_list:
-        raise ValueError("stats must name at least one statistic")
-    for s in stat_list:
+    for s in stat_list or [None]:  # none: an error that names the allowed ones
         _check(level, n_resamples, s, "stats")
     if not np.all(np.isfinite(pd.to_numeric(df[score], errors="coerce"))):
         raise ValueError(f"score: column {score!r} has missing or non-numeric values")
@@ -359,15 +319,12 @@ def aggregate_table(
     for key, group in df.groupby(by_cols, sort=False, dropna=False):
         tasks = [("", group)] if task is None else group.groupby(task, dropna=False)
         per_task = [g[score].to_numpy(float) for _, g in tasks]
-        row = dict(zip(by_cols, key, strict=True))
-        row["n"] = len(group)
+        row = dict(zip(by_cols, key, strict=True), n=len(group))
         if task is not None:
             row["n_tasks"] = len(per_task)
         for s in stat_list:
-            point, low, high = stratified_bootstrap_ci(
-                per_task, s, level, n_resamples, seed, gamma
-            )
-            row.update({s: point, f"{s}_low": low, f"{s}_high": high})
+            ci = stratified_bootstrap_ci(per_task, s, level, n_resamples, seed, gamma)
+            row.update(zip((s, f"{s}_low", f"{s}_high"), ci, strict=True))
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -13,6 +13,7 @@ the curves differ only by what the mask does.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import pandas as pd
 import torch
@@ -95,19 +96,13 @@ def adam_direction(opt: torch.optim.Optimizer, p: Tensor) -> Tensor:
 
 
 def snapshot_layer(
-    steps: int = 200,
-    seed: int = 0,
-    *,
-    layer: str = "2.weight",
-    lr: float = 1e-2,
-    batch_size: int = 32,
+    steps: int = 200, seed: int = 0, *, layer: str = "2.weight", **kwargs: Any
 ) -> tuple[Tensor, Tensor]:
-    """Train the student with plain Adam (WOGM) for `steps` steps and return
-    the weights W and Adam's direction u of one layer: a mask's raw material."""
+    """The weights W and Adam's direction u of one layer after `steps` steps
+    of plain Adam (WOGM; keywords such as `lr` go to `train_supervised`):
+    the raw material of a mask."""
     state: dict = {}
-    train_supervised(
-        "wogm", steps=steps, seed=seed, lr=lr, batch_size=batch_size, state=state
-    )
+    train_supervised("wogm", steps=steps, seed=seed, state=state, **kwargs)
     p = dict(state["model"].named_parameters())[layer]
     return p.detach().clone(), adam_direction(state["optimizer"], p).clone()
 
@@ -128,24 +123,16 @@ def train_supervised(
     **gm_kwargs: object,
 ) -> pd.DataFrame:
     """Train the student on the teacher task with `GMAdam(method=...)`, one
-    GM iteration per epoch.  Returns one row per optimizer step with columns
-
-    - ``step``, ``epoch``, ``method``;
-    - ``loss`` (of the mini-batch, before the step), ``test_loss`` (after it);
-    - ``lam`` and ``eta`` after the step;
-    - ``update_abs_sum``: Σ|M_eff ∘ u| over the network (the paper's
-      "absolute sum of gradients" after the mask);
-    - ``active``: share of weights with M = 1 (the held mask for F-/U-WGM);
-      ``mean_momentum``: mean of M_ζ (the share of the update let through;
-      equals ``active`` without a momentum matrix);
-    - ``moved``: share of weights this step changed; ``masked_moved``:
-      share of the weights with M = 0 that it changed (NaN when none is
-      masked): 0 for F-/U-WGM with placement="update", not so with "grad".
-
-    Pass a dict as `state` to get the trained ``"model"`` and its
-    ``"optimizer"`` back in it (for the masks in ``optimizer.state``).
-    Further keyword arguments go to GMAdam (e.g. ``mask_init``, ``decision``).
-    """
+    GM iteration per epoch; one row per optimizer step: ``step``, ``epoch``,
+    ``method``, ``loss`` (the mini-batch's, before the step), ``test_loss``
+    (after it), ``lam``, ``eta``, ``update_abs_sum`` Σ|M_eff ∘ u| (the
+    paper's "absolute sum of gradients" after the mask), ``active`` (share of
+    weights with M = 1: the held mask for F-/U-WGM), ``mean_momentum`` (mean
+    of M_ζ, the share of the update let through), ``moved`` (share of weights
+    the step changed) and ``masked_moved`` (that share among the weights with
+    M = 0, NaN if none: 0 for F-/U-WGM with placement="update", not "grad").
+    A dict `state` gets the trained ``"model"`` and ``"optimizer"`` (its state
+    holds the masks); further keywords go to GMAdam (e.g. ``mask_init``)."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if not isinstance(steps, int) or steps < 1:

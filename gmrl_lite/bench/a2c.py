@@ -1,11 +1,10 @@
 """`python -m gmrl_lite bench a2c`: what stepping many seeds at once buys.
 
-For each batch size S: S seeds trained as one batched network (one `train`
-call with `block` = the S seeds) against the same S seeds trained one at a
-time, in alternating rounds in one process (one torch thread), so a shared
-machine's drifts hit both alike.  Speed is training cell-steps per second
-summed over the runs; the ratio is batch over one-at-a-time, the median over
-rounds.  The last line is `a2c_batch_speedup=<ratio at the first size>`.
+For each batch size S, S seeds trained as one batched network (one `train`
+call with `block` = the S seeds) against the same S seeds one at a time, in
+alternating rounds in one process, so a shared machine's drifts hit both
+alike: training cell-steps per second summed over the runs, and their ratio
+(the median over rounds).  The last line is `a2c_batch_speedup=<first S>`.
 """
 
 from __future__ import annotations
@@ -40,18 +39,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="rounds (median)")
     parser.add_argument("--method", default="m-wgm", choices=METHODS)
     args = parser.parse_args(argv)
-    try:
-        sizes = [int(s) for s in args.sizes.split(",")]
-    except ValueError:
-        parser.error(f"--sizes must be integers like 10,50, got {args.sizes!r}")
-    if min(sizes) < 1 or args.episodes < 1 or args.repeats < 1:
-        parser.error("--sizes, --episodes and --repeats must be >= 1")
+    sizes = [int(s) if s.isdigit() else 0 for s in args.sizes.split(",")]
+    if min(*sizes, args.episodes, args.repeats) < 1:
+        parser.error("--sizes (like 10,50), --episodes and --repeats must be >= 1")
     config = A2CConfig(method=args.method, episodes=args.episodes, test_episodes=0)
     train(config, progress=False)  # warm up
     print(
-        f"A2C on the robot cell, {args.method}, {config.num_envs} cells per run, "
-        f"{args.episodes} training episodes per run, 1 torch thread; "
-        f"median of {args.repeats} alternating rounds"
+        f"A2C on the robot cell, {args.method}, {config.num_envs} cells per run, {args.episodes} training episodes per run, 1 torch thread; median of {args.repeats} alternating rounds"
     )
     print(f"{'S':>4} {'batch steps/s':>14} {'one at a time':>14} {'speedup':>8}")
     speedups = []
@@ -59,9 +53,10 @@ def main(argv: list[str] | None = None) -> int:
         blocks = {"batch": [tuple(range(S))], "single": [(s,) for s in range(S)]}
         speed = partial(cell_steps_per_second, config)
         t = rounds({k: partial(speed, b) for k, b in blocks.items()}, args.repeats)
-        ratio = [b / s for b, s in zip(t["batch"], t["single"], strict=True)]
-        speedups.append(statistics.median(ratio))
-        batch, single = statistics.median(t["batch"]), statistics.median(t["single"])
+        speedups.append(
+            statistics.median(b / s for b, s in zip(*t.values(), strict=True))
+        )
+        batch, single = (statistics.median(v) for v in t.values())
         print(f"{S:>4} {batch:>14,.0f} {single:>14,.0f} {speedups[-1]:>8.2f}")
     print(f"one run alone: {single:,.0f} cell-steps/s")
     print(f"a2c_batch_speedup={speedups[0]:.2f}")

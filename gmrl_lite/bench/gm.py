@@ -1,14 +1,12 @@
 """`python -m gmrl_lite bench gm`: the cost of one GM optimizer step.
 
-(a–c) Times one `step()` of every method against
-`torch.optim.Adam(foreach=True)` on the same parameters and gradients, in one
-process, one torch thread, for three network sizes: (a) the paper's
+(a–c) One `step()` of every method against `torch.optim.Adam(foreach=True)`
+on the same parameters and gradients, one torch thread, for (a) the paper's
 robot-cell A2C network, (b) a 2×96 PPO actor-critic, (c) an MLP of about 1M
-parameters.  (d) An ensemble: 20 robot-cell networks (10 seeds × 2 robots)
-stacked in one `GMAdam(runs=20)` against 20 separate `GMAdam`s, per method.
-Timings are medians over interleaved repeats.  The last two lines are
-`gm_step_ratio_max=<worst GM/Adam ratio of a–c>` and
-`gm_ensemble_speedup=<worst speedup of d>`.
+parameters.  (d) 20 robot-cell networks (10 seeds × 2 robots) stacked in one
+`GMAdam(runs=20)` against 20 separate `GMAdam`s.  Medians over interleaved
+repeats; the last two lines are `gm_step_ratio_max=<worst GM/Adam of a–c>`
+and `gm_ensemble_speedup=<worst speedup of d>`.
 """
 
 from __future__ import annotations
@@ -29,8 +27,7 @@ def linear(*sizes: int) -> list[tuple[int, ...]]:
     return [s for a, b in zip(sizes, sizes[1:], strict=False) for s in ((b, a), (b,))]
 
 
-# Only the parameters' shapes matter to an optimizer step.
-NETWORKS = {
+NETWORKS = {  # parameter shapes: all an optimizer step sees
     # the paper's A2C: body 29→10→10; actor and critic heads 10→10→10→out
     "robot-cell": linear(29, 10, 10) + linear(10, 10, 10, 10) + linear(10, 10, 10, 1),
     # a CleanRL-style continuous actor-critic and its log-std
@@ -50,8 +47,8 @@ def parameters(shapes: list[tuple[int, ...]]) -> list[torch.nn.Parameter]:
 
 def seconds_per_step(opts: list[torch.optim.Optimizer], steps: int) -> float:
     """Seconds per step of `opts` stepped in turn, as one.  F-/U-WGM end an
-    iteration before each step, so that (with η_repeat = 1) they recompute
-    their mask at every step: their worst case (in training they hold it)."""
+    iteration before each step, so that (η_repeat = 1) they recompute their
+    mask at every step: their worst case (in training they hold it)."""
     t0 = time.perf_counter()
     for opt in opts:
         recompute = opt.param_groups[0].get("method") in ("f-wgm", "u-wgm")
@@ -63,20 +60,17 @@ def seconds_per_step(opts: list[torch.optim.Optimizer], steps: int) -> float:
 
 
 def median_seconds(opts: dict[str, list], repeats: int, budget: float) -> dict:
-    """Median seconds per step of each entry over interleaved repeats that
-    fill about `budget` seconds."""
+    """Median seconds per step of each entry, repeats filling ~`budget` s."""
     for o in opts.values():  # warm up
         seconds_per_step(o, 3)
     first = seconds_per_step(next(iter(opts.values())), 10)
     steps = max(5, int(budget / max(first, 1e-7) / (repeats * len(opts))))
-    times = rounds(
-        {k: partial(seconds_per_step, o, steps) for k, o in opts.items()}, repeats
-    )
-    return {k: statistics.median(v) for k, v in times.items()}
+    step = {k: partial(seconds_per_step, o, steps) for k, o in opts.items()}
+    return {k: statistics.median(v) for k, v in rounds(step, repeats).items()}
 
 
 def bench_network(name: str, repeats: int, budget: float) -> list[tuple]:
-    """(case, params, method, seconds, GM / Adam time) of each method."""
+    """Rows (case, params, method, seconds, GM / Adam time) of one network."""
     torch.manual_seed(0)
     params = parameters(NETWORKS[name])
     opts = {"adam": [torch.optim.Adam(params, lr=1e-5, foreach=True)]}
@@ -87,23 +81,17 @@ def bench_network(name: str, repeats: int, budget: float) -> list[tuple]:
 
 
 def bench_ensemble(repeats: int, budget: float, runs: int = 20) -> list[tuple]:
-    """(case, params, method, seconds, separate / ensemble time) of each
-    method: one GMAdam(runs=20) over stacked robot-cell networks against 20
-    separate GMAdams."""
+    """Rows (case, params, method, seconds, 20 separate GMAdams' time / one
+    GMAdam(runs=20)'s) over stacked robot-cell networks."""
     torch.manual_seed(0)
     stacked = parameters([(runs, *s) for s in NETWORKS["robot-cell"]])
     single = [parameters([p.shape[1:] for p in stacked]) for _ in range(runs)]
-    n = sum(p.numel() for p in stacked)
-    rows = []
+    n, rows = sum(p.numel() for p in stacked), []
     for m in METHODS:
-        opts = {
-            "ensemble": [GMAdam(stacked, runs=runs, method=m, **GM)],
-            "separate": [GMAdam(ps, method=m, **GM) for ps in single],
-        }
+        opts = {"one": [GMAdam(stacked, runs=runs, method=m, **GM)]}
+        opts["separate"] = [GMAdam(ps, method=m, **GM) for ps in single]
         t = median_seconds(opts, repeats, budget / len(METHODS))
-        rows.append(
-            (f"ensemble-{runs}", n, m, t["ensemble"], t["separate"] / t["ensemble"])
-        )
+        rows.append((f"ensemble-{runs}", n, m, t["one"], t["separate"] / t["one"]))
     return rows
 
 
