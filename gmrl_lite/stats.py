@@ -1,16 +1,11 @@
 """Statistics over seeds that hold up with few runs (Agarwal et al. 2021,
-"Deep RL at the Edge of the Statistical Precipice"), on `scipy.stats`
-(`bootstrap`, `trim_mean`): the interquartile mean, percentile-bootstrap
-CIs, the difference of two methods, the probability of improvement,
-verdicts, and IQM bands over binned curves.
-
-The multi-task half follows rliable's definitions without its dependencies
-(arch, absl, seaborn). Scores per task come as {task: runs}, a list of
-per-task runs, or a (runs × tasks) array or wide DataFrame; the stratified
-bootstrap resamples runs *within* each task. Tasks may have different numbers
-of runs: then each task counts equally, except in the IQM, which trims the
-pool of all runs, as rliable does; with equal runs per task every value is
-exactly rliable's.
+"Deep RL at the Edge of the Statistical Precipice"), on `scipy.stats`: the
+interquartile mean, percentile-bootstrap CIs, differences, the probability
+of improvement, verdicts and IQM bands; and rliable's multi-task metrics
+without rliable's dependencies, their CIs from the stratified bootstrap
+(runs resampled *within* each task).  Tasks may have different numbers of
+runs: each task then counts equally, except in the IQM, which trims the pool
+of all runs, as rliable does; with equal runs per task every value is rliable's.
 """
 
 from __future__ import annotations

@@ -1,17 +1,15 @@
-"""A small supervised task to watch gradient monitoring at work, without RL.
-
-A fixed random *teacher* network labels Gaussian inputs; a *student* with the
-paper's robot-cell body (2 × 10, Sigmoid) learns to imitate it by mean squared
-error, trained by :class:`gmrl_lite.GMAdam` with any of the GM methods.  One
-GM iteration η is one **epoch** (``n_train // batch_size`` steps), so
-``eta_start=2, eta_repeat=2`` makes F-/U-WGM compute their first mask at the
-first step of epoch 3 and recompute it every second epoch after that.  Every
-method sees the same initial weights and mini-batches for a given seed, so
-the curves differ only by what the mask does.
+"""A small supervised task to watch gradient monitoring at work, without RL:
+a fixed random *teacher* network labels Gaussian inputs, and a *student* with
+the paper's robot-cell body (2 × 10, Sigmoid) learns to imitate it by mean
+squared error, trained by :class:`gmrl_lite.GMAdam`.  One GM iteration η is
+one epoch, so ``eta_start=2, eta_repeat=2`` makes F-/U-WGM mask first at the
+first step of epoch 3, then every second epoch.  For a seed, every method
+sees the same initial weights and mini-batches: curves differ by the mask only.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Any
 
@@ -58,25 +56,21 @@ def make_student(
     """The student: `dim → 10 → 10 → 1` with Sigmoid activations (the paper's
     2 × 10 body).  Its layers are named "0.weight", "0.bias", "2.weight", ..."""
     torch.manual_seed(seed)
-    layers: list[nn.Module] = []
     sizes = (dim, *hidden)
-    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
-        layers += [nn.Linear(a, b), nn.Sigmoid()]
-    layers.append(nn.Linear(sizes[-1], 1))
-    return nn.Sequential(*layers)
+    pairs = zip(sizes[:-1], sizes[1:], strict=True)
+    layers = [m for a, b in pairs for m in (nn.Linear(a, b), nn.Sigmoid())]
+    return nn.Sequential(*layers, nn.Linear(sizes[-1], 1))
 
 
 def _batches(task: Task, batch_size: int, seed: int):
     """Mini-batches forever, epoch after epoch: (epoch, x, y)."""
     g = torch.Generator().manual_seed(20_000 + seed)
     n = len(task.x_train)
-    epoch = 0
-    while True:
+    for epoch in itertools.count():
         order = torch.randperm(n, generator=g)
         for i in range(0, n - batch_size + 1, batch_size):
             idx = order[i : i + batch_size]
             yield epoch, task.x_train[idx], task.y_train[idx]
-        epoch += 1
 
 
 def _flat(tensors: list[Tensor]) -> Tensor:
@@ -87,8 +81,7 @@ def adam_direction(opt: torch.optim.Optimizer, p: Tensor) -> Tensor:
     """Adam's update direction u = m̂ / (√v̂ + ε) of parameter `p` after the
     last step (what GM masks with placement="update")."""
     st = opt.state[p]
-    beta1, beta2 = opt.param_groups[0]["betas"]
-    eps = opt.param_groups[0]["eps"]
+    (beta1, beta2), eps = opt.param_groups[0]["betas"], opt.param_groups[0]["eps"]
     step = float(st["step"])
     m_hat = st["exp_avg"] / (1 - beta1**step)
     v_hat = st["exp_avg_sq"] / (1 - beta2**step)

@@ -1,12 +1,10 @@
-"""`python -m gmrl_lite bench gm`: the cost of one GM optimizer step.
-
-(a–c) One `step()` of every method against `torch.optim.Adam(foreach=True)`
-on the same parameters and gradients, one torch thread, for (a) the paper's
-robot-cell A2C network, (b) a 2×96 PPO actor-critic, (c) an MLP of about 1M
-parameters.  (d) 20 robot-cell networks (10 seeds × 2 robots) stacked in one
-`GMAdam(runs=20)` against 20 separate `GMAdam`s.  Medians over interleaved
-repeats; the last two lines are `gm_step_ratio_max=<worst GM/Adam of a–c>`
-and `gm_ensemble_speedup=<worst speedup of d>`.
+"""`python -m gmrl_lite bench gm`: the cost of one GM optimizer step, one torch
+thread.  (a–c) Every method against `torch.optim.Adam(foreach=True)` on the
+same parameters and gradients: the robot-cell A2C network, a 2×96 PPO
+actor-critic, a 1M-parameter MLP.  (d) 20 robot-cell networks (10 seeds × 2
+robots) in one `GMAdam(runs=20)` against 20 `GMAdam`s.  Medians over
+interleaved repeats; the last lines are `gm_step_ratio_max=<worst of a–c>`
+and `gm_ensemble_speedup=<worst of d>`.
 """
 
 from __future__ import annotations

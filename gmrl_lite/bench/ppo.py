@@ -1,15 +1,15 @@
 """`python -m gmrl_lite bench ppo [--quick]`: our PPO against Stable-Baselines3's.
 
-Both get the same hyperparameters (``PRESETS["sb3-cartpole"]``, rl-zoo's
-``CartPole-v1``; ``PRESETS["sb3-mujoco"]``, rl-zoo's MuJoCo defaults with
-``normalize: true``, on InvertedDoublePendulum), on ``--seeds`` seeds run
-interleaved (ours, SB3, our M-WGM, ...) in one process and one torch thread.
-Per set: the median steps-per-second ratio (whole ``learn()``/``train``),
-final evaluation returns (deterministic, 10 episodes) with a one-sided
-Mann-Whitney test of "ours is worse", and GM's overhead ``1 - sps_mwgm /
-sps_wogm``.  SB3 still resets a finished sub-env in the same step (Gymnasium
-1.x: the next) and steps CartPole in a DummyVecEnv (ours: the numpy vector
-env).  The last line is ``ppo_sps_vs_sb3=<the smaller set's ratio>``.
+Both get the same hyperparameters (``PRESETS["sb3-cartpole"]``: rl-zoo's
+``CartPole-v1``; ``PRESETS["sb3-mujoco"]``: its MuJoCo defaults, normalised,
+on InvertedDoublePendulum) on ``--seeds`` seeds, run interleaved (ours, SB3,
+our M-WGM, ...) in one process and torch thread.  Per set: the median ratio
+of steps per second (whole ``learn()``/``train``), the final evaluation
+returns (deterministic, 10 episodes) with a one-sided Mann-Whitney test of
+"ours is worse", and GM's overhead ``1 - sps_mwgm / sps_wogm``.  SB3 resets a
+finished sub-env in the same step (Gymnasium 1.x: the next) and steps
+CartPole in a DummyVecEnv.  The last line is ``ppo_sps_vs_sb3=<the smaller
+set ratio>``.
 """
 
 from __future__ import annotations
