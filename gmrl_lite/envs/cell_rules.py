@@ -1,18 +1,12 @@
 """The two-robot cell's rules: its layout, how a joint action moves the
 pieces (`step_occupancy`), and the precomputed tables (`cell_tables`) that
 the envs, controllers and optimal search all read: one source of truth.
-
-The routes: WP1 IN1 -> S1 -> S2 -> S3 -> OUT, WP2 IN2 -> S2 -> S3 -> S1 -> OUT.
-They keep the paper's two locked states, (S1, S2, S3) = (WP1, WP1, WP2) and
-(WP1, WP2, WP2), and have no dead ends: from every other occupancy the cell
-can still be emptied.  The first design, with opposite routes (WP2 S3 -> S2
--> S1), had five dead ends besides the two locks (a WP1 left of a WP2 could
-never pass it), and two-robot A2C learners collapsed to delivering one
-work-piece type only.
+The rules themselves are told in `robot_cell.RobotCellEnv`'s docstring.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import operator
 from dataclasses import dataclass
@@ -22,12 +16,13 @@ import numpy as np
 
 # ---------------------------------------------------------------- the layout
 EMPTY, WP1, WP2 = 0, 1, 2
-PIECE_NAMES = ("empty", "WP1", "WP2")
-LOCATIONS = ("IN1", "IN2", "S1", "S2", "S3", "OUT")
-STATIONS = ("S1", "S2", "S3")
 ROBOTS = ("scara", "six_axis")
 N_ACTIONS = 10
 N_OBS = 29
+N_OCC = 27  # occupancies (S1, S2, S3) <-> integer code c1 + 3 c2 + 9 c3
+LOCKED_OCCUPANCIES = ((WP1, WP1, WP2), (WP1, WP2, WP2))
+START_MODES = ("empty", "random")
+RESET_OPTIONS = ("occupancy", "delivered")
 
 # (name, piece, source, destination); None = no work piece moves.
 MOVES: tuple[tuple[str, int | None, str | None, str | None], ...] = (
@@ -42,21 +37,10 @@ MOVES: tuple[tuple[str, int | None, str | None, str | None], ...] = (
     ("unload WP2: S1->OUT", WP2, "S1", "OUT"),
     ("home", None, None, None),
 )
-# Which moves each robot reaches: both robots reach both input buffers, the
-# three stations (the shared area) and the output buffer, so either can
-# serve any piece; `split_loading=True` gives the SCARA only IN1 and the
-# 6-axis only IN2 (then neither can finish the order alone).
-REACH: tuple[frozenset[int], frozenset[int]] = (
-    frozenset(range(N_ACTIONS)),
-    frozenset(range(N_ACTIONS)),
-)
-SPLIT_REACH: tuple[frozenset[int], frozenset[int]] = (
-    frozenset(range(N_ACTIONS)) - {5},
-    frozenset(range(N_ACTIONS)) - {1},
-)
-START_MODES = ("empty", "random")
-# Occupancy (S1, S2, S3) <-> integer code c1 + 3 c2 + 9 c3.
-N_OCC = 27
+# The moves each robot reaches: by default all of them; with `split_loading`
+# the SCARA loads only from IN1 (move 1), the 6-axis only from IN2 (move 5).
+REACH = (frozenset(range(N_ACTIONS)), frozenset(range(N_ACTIONS)))
+SPLIT_REACH = (REACH[0] - {5}, REACH[1] - {1})
 
 
 def encode_occupancy(cells: tuple[int, int, int]) -> int:
@@ -67,9 +51,6 @@ def encode_occupancy(cells: tuple[int, int, int]) -> int:
 def decode_occupancy(code: int) -> tuple[int, int, int]:
     """(S1, S2, S3) of an occupancy code in [0, 27)."""
     return (code % 3, (code // 3) % 3, code // 9)
-
-
-LOCKED_OCCUPANCIES = ((WP1, WP1, WP2), (WP1, WP2, WP2))
 
 
 def step_occupancy(
@@ -125,18 +106,18 @@ def step_occupancy(
 # ---------------------------------------------------------------- the tables
 @dataclass(frozen=True)
 class Rewards:
-    """The paper's reward table; every value is configurable."""
+    """The paper's reward table (`RobotCellEnv`'s arguments); all configurable."""
 
-    step: float = -0.1
-    locked: float = -100.0
-    truncated: float = -100.0
-    unequal: float = -30.0
-    output: float = 50.0
-    target: float = 500.0
+    step_reward: float = -0.1
+    locked_reward: float = -100.0
+    truncated_reward: float = -100.0
+    unequal_reward: float = -30.0
+    output_reward: float = 50.0
+    target_reward: float = 500.0
     unequal_fraction: float = 0.75
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CellTables:
     """Every transition of the cell, indexed by a compact integer state.
 
@@ -146,6 +127,7 @@ class CellTables:
     """
 
     target: int
+    rewards: Rewards
     n_states: int
     initial_state: int
     next_state: np.ndarray  # (S * 100,) int32
@@ -202,12 +184,7 @@ def cell_tables(
         feed = can1.astype(np.int64) + 2 * can2
     else:
         feed = np.full(n, 3)
-    out, load, moved, on = (
-        out[feed, occ],
-        load[feed, occ],
-        moved[feed, occ],
-        occ_next[feed, occ],
-    )
+    out, load, moved, on = (x[feed, occ] for x in (out, load, moved, occ_next))
     locked_occ = np.zeros(N_OCC, bool)
     locked_occ[[encode_occupancy(c) for c in LOCKED_OCCUPANCIES]] = True
     goal_now = (d1 == target) & (d2 == target)
@@ -231,25 +208,29 @@ def cell_tables(
         (got1 & (n1 == target) & (n2 < low)) | (got2 & (n2 == target) & (n1 < low))
     )
     shared = (
-        rewards.locked * lock_next + rewards.unequal * unequal + rewards.target * goal
+        rewards.locked_reward * lock_next
+        + rewards.unequal_reward * unequal
+        + rewards.target_reward * goal
     )
-    team = rewards.step + rewards.output * (got1.astype(float) + got2) + shared
+    team = (
+        rewards.step_reward
+        + rewards.output_reward * (got1.astype(float) + got2)
+        + shared
+    )
     if shared_reward:
         per_robot = np.repeat(team[..., None], 2, axis=-1)
     else:
-        per_robot = rewards.step + rewards.output * by_robot + shared[..., None]
+        per_robot = (
+            rewards.step_reward + rewards.output_reward * by_robot + shared[..., None]
+        )
     surplus = np.stack(
         [(o == WP1).any(-1) & ~open1[..., 0], (o == WP2).any(-1) & ~open2[..., 0]], -1
     )
 
     # A finished cell stays as it is (the vector env resets it on the next step).
     nxt[done] = s[done, None]
-    for arr in (team, per_robot, by_robot, surplus):
+    for arr in (team, per_robot, by_robot, surplus, load, moved):  # all copies
         arr[done] = 0
-    load_s = load.copy()
-    moved_s = moved.copy()
-    load_s[done] = 0
-    moved_s[done] = False
 
     obs = np.zeros((n, N_OBS), np.float32)
     obs[s, occ] = 1.0
@@ -257,16 +238,17 @@ def cell_tables(
     obs[:, 28] = d2 / target
     tables = CellTables(
         target=target,
+        rewards=rewards,
         n_states=n,
         initial_state=0,
         next_state=nxt.reshape(-1).astype(np.int32),
         reward=team.reshape(-1).astype(np.float32),
         reward_per_robot=per_robot.reshape(-1, 2).astype(np.float32),
         delivered_by_robot=by_robot.reshape(-1, 2).astype(np.int8),
-        loaded=load_s.reshape(-1, 2).astype(np.int8),
+        loaded=load.reshape(-1, 2).astype(np.int8),
         surplus=surplus.reshape(-1, 2).astype(np.int8),
-        moved=moved_s.reshape(-1, 2),
-        events=(by_robot.any(-1) | load_s.any(-1) | surplus.any(-1)).reshape(-1),
+        moved=moved.reshape(-1, 2),
+        events=(by_robot.any(-1) | load.any(-1) | surplus.any(-1)).reshape(-1),
         obs=obs,
         delivered=np.stack([d1, d2], -1).astype(np.int16),
         occupancy=occ.astype(np.int8),
@@ -305,23 +287,29 @@ def random_delivered(
     tables: CellTables, rng: np.random.Generator, n: int
 ) -> np.ndarray:
     """`n` random starting counts (WP1, WP2) delivered, each in [0, target],
-    not both complete: the "random" start, a training aid (exploring
-    starts) that lets the robots practise every stage of the order."""
+    not both complete: the "random" start (exploring starts)."""
     t = tables.target
     d = rng.integers(0, t + 1, size=(n, 2))
     d[(d == t).all(axis=1)] = 0
     return d
 
 
+def check_options(options: dict[str, Any] | None) -> dict[str, Any]:
+    """`reset`'s options, checked: only `occupancy` and `delivered` are known."""
+    unknown = sorted(set(options or {}) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(
+            f"unknown reset options {unknown}; allowed: occupancy, delivered"
+        )
+    return options or {}
+
+
 def check_joint_action(action: Any) -> tuple[int, int]:
     """(a_scara, a_six_axis) from a joint action, or a ValueError saying why not."""
     try:
-        a0, a1 = action
-        a0, a1 = operator.index(a0), operator.index(a1)
+        a0, a1 = (operator.index(a) for a in action)
     except (TypeError, ValueError):
-        raise ValueError(
-            f"action must be two integers in [0, {N_ACTIONS}) (one per robot), got {action!r}"
-        ) from None
+        a0 = a1 = -1
     if not (0 <= a0 < N_ACTIONS and 0 <= a1 < N_ACTIONS):
         raise ValueError(
             f"action must be two integers in [0, {N_ACTIONS}) (one per robot), got {action!r}"
@@ -329,54 +317,36 @@ def check_joint_action(action: Any) -> tuple[int, int]:
     return a0, a1
 
 
+def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
+    """`value` if it is an integer in [low, high], else a ValueError naming it."""
+    ok = not isinstance(value, bool) and isinstance(value, int) and value >= low
+    if not ok or (high is not None and value > high):
+        allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise ValueError(f"{name} must be an integer {allowed}, got {value!r}")
+    return value
+
+
 def tables_from_kwargs(
     *,
     target: int = 20,
     shared_reward: bool = True,
-    step_reward: float = -0.1,
-    locked_reward: float = -100.0,
-    truncated_reward: float = -100.0,
-    unequal_reward: float = -30.0,
-    output_reward: float = 50.0,
-    target_reward: float = 500.0,
-    unequal_fraction: float = 0.75,
     finite_order: bool = False,
     split_loading: bool = False,
+    **rewards: float,
 ) -> CellTables:
-    """Check the cell's arguments and return its (cached) tables."""
-    if (
-        isinstance(target, bool)
-        or not isinstance(target, int)
-        or not 1 <= target <= 200
-    ):
-        raise ValueError(f"target must be an integer in [1, 200], got {target!r}")
-    values = dict(
-        step_reward=step_reward,
-        locked_reward=locked_reward,
-        truncated_reward=truncated_reward,
-        unequal_reward=unequal_reward,
-        output_reward=output_reward,
-        target_reward=target_reward,
-    )
-    for name, v in values.items():
+    """Check the cell's arguments (`target`, the rule switches and the fields
+    of `Rewards`) and return its (cached) tables."""
+    check_int("target", target, 1, 200)
+    unknown = sorted(set(rewards) - {f.name for f in dataclasses.fields(Rewards)})
+    if unknown:
+        raise TypeError(f"unknown arguments of the robot cell: {unknown}")
+    for name, v in rewards.items():
         if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
             raise ValueError(f"{name} must be a finite number, got {v!r}")
-    if (
-        not isinstance(unequal_fraction, int | float)
-        or not 0.0 <= unequal_fraction <= 1.0
-    ):
-        raise ValueError(
-            f"unequal_fraction must be in [0, 1], got {unequal_fraction!r}"
-        )
-    rewards = Rewards(
-        step=float(step_reward),
-        locked=float(locked_reward),
-        truncated=float(truncated_reward),
-        unequal=float(unequal_reward),
-        output=float(output_reward),
-        target=float(target_reward),
-        unequal_fraction=float(unequal_fraction),
-    )
+    fraction = rewards.get("unequal_fraction", 0.75)
+    if not 0.0 <= fraction <= 1.0:
+        raise ValueError(f"unequal_fraction must be in [0, 1], got {fraction!r}")
+    rules = Rewards(**{k: float(v) for k, v in rewards.items()})
     return cell_tables(
-        target, rewards, bool(shared_reward), bool(finite_order), bool(split_loading)
+        target, rules, bool(shared_reward), bool(finite_order), bool(split_loading)
     )

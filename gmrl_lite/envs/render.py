@@ -3,26 +3,36 @@
 The drawing shows the two input buffers (IN1 above S1, where WP1 enters;
 IN2 above S2, where WP2 enters), the three stations, the output buffer, the
 two robots, the work pieces (WP1 blue, WP2 orange) and the delivered
-counters; a locked cell gets a red frame.  The text adds the two routes,
-WP1 S1 S2 S3 OUT and WP2 S2 S3 S1 OUT.
+counters; a locked cell gets a red frame.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
-from gmrl_lite.envs.cell_rules import LOCKED_OCCUPANCIES, WP1, WP2
+from gmrl_lite.envs.cell_rules import LOCKED_OCCUPANCIES, WP1, WP2, decode_occupancy
 
 COLORS = {WP1: "#1f77b4", WP2: "#ff7f0e"}
 _SYMBOL = {0: " . ", WP1: "WP1", WP2: "WP2"}
+_BOXES = {"S1": (5, 4), "S2": (7.5, 4), "S3": (10, 4)}
+_BOXES.update({"IN1": (5, 7), "IN2": (7.5, 7), "OUT": (7.5, 0.8)})
+
+
+def frame(mode: str, tables: Any, state: int, steps: int) -> str | np.ndarray:
+    """The `mode` ("ansi" or "rgb_array") picture of `state`, a row of `tables`."""
+    d = tables.delivered[state]
+    args = (decode_occupancy(int(tables.occupancy[state])), (int(d[0]), int(d[1])))
+    draw = render_ansi if mode == "ansi" else render_rgb
+    return draw(*args, tables.target, int(steps))
 
 
 def render_ansi(
     occupancy: Sequence[int], delivered: Sequence[int], target: int, steps: int
 ) -> str:
-    """The cell as three lines of text."""
+    """The cell as three lines of text, with the two routes."""
     s1, s2, s3 = (_SYMBOL[int(c)] for c in occupancy)
     lock = "  LOCKED" if tuple(occupancy) in LOCKED_OCCUPANCIES else ""
     return (
@@ -46,77 +56,44 @@ def render_rgb(
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle, FancyBboxPatch, Rectangle
 
-    dpi = 80
-    fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+    fig = Figure(figsize=(width / 80, height / 80), dpi=80)
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_axes((0, 0, 1, 1))
     ax.set_xlim(0, 16)
     ax.set_ylim(0, 9)
     ax.set_axis_off()
     locked = tuple(int(c) for c in occupancy) in LOCKED_OCCUPANCIES
-    ax.add_patch(
-        Rectangle((4.2, 3.3), 7.6, 2.6, color="#dddddd", hatch="//", fill=False, lw=0)
-    )
-    boxes = {
-        "S1": (5, 4),
-        "S2": (7.5, 4),
-        "S3": (10, 4),
-        "IN1": (5, 7),
-        "IN2": (7.5, 7),
-        "OUT": (7.5, 0.8),
-    }
-    for name, (x, y) in boxes.items():
+    hatch = dict(color="#dddddd", hatch="//", fill=False, lw=0)
+    ax.add_patch(Rectangle((4.2, 3.3), 7.6, 2.6, **hatch))
+    small = dict(ha="center", va="top", fontsize=8)
+    for name, (x, y) in _BOXES.items():
         edge = "red" if locked and name.startswith("S") else "black"
-        ax.add_patch(
-            FancyBboxPatch(
-                (x, y), 1.0, 1.0, boxstyle="round,pad=0.1", fc="white", ec=edge, lw=2
-            )
-        )
-        ax.text(x + 0.5, y - 0.35, name, ha="center", va="top", fontsize=8)
-    for k, name in enumerate(("S1", "S2", "S3")):
-        piece = int(occupancy[k])
+        style = dict(boxstyle="round,pad=0.1", fc="white", ec=edge, lw=2)
+        ax.add_patch(FancyBboxPatch((x, y), 1.0, 1.0, **style))
+        ax.text(x + 0.5, y - 0.35, name, **small)
+    for name, piece in zip(("S1", "S2", "S3"), occupancy, strict=True):
+        x, y = _BOXES[name]
         if piece:
-            x, y = boxes[name]
-            ax.add_patch(Circle((x + 0.5, y + 0.5), 0.38, color=COLORS[piece]))
-            ax.text(
-                x + 0.5,
-                y + 0.5,
-                f"{piece}",
-                ha="center",
-                va="center",
-                color="white",
-                fontsize=9,
-            )
+            ax.add_patch(Circle((x + 0.5, y + 0.5), 0.38, color=COLORS[int(piece)]))
+            label = dict(ha="center", va="center", color="white", fontsize=9)
+            ax.text(x + 0.5, y + 0.5, f"{int(piece)}", **label)
     for name, piece in (("IN1", WP1), ("IN2", WP2)):
-        x, y = boxes[name]
+        x, y = _BOXES[name]
         ax.add_patch(Circle((x + 0.5, y + 0.5), 0.3, color=COLORS[piece], alpha=0.6))
     for x, label in ((1.3, "SCARA"), (13.2, "6-axis")):
         ax.add_patch(Rectangle((x, 3.6), 1.4, 1.8, fc="#888888", ec="black"))
         ax.add_patch(Circle((x + 0.7, 5.9), 0.45, fc="#555555", ec="black"))
-        ax.text(x + 0.7, 3.3, label, ha="center", va="top", fontsize=8)
+        ax.text(x + 0.7, 3.3, label, **small)
     for row, (piece, d) in enumerate(((WP1, delivered[0]), (WP2, delivered[1]))):
         y = 2.0 - row * 0.8
-        frac = min(d / target, 1.0)
         ax.add_patch(Rectangle((10.5, y), 4.5, 0.5, fc="white", ec="black"))
+        frac = min(d / target, 1.0)
         ax.add_patch(Rectangle((10.5, y), 4.5 * frac, 0.5, color=COLORS[piece]))
-        ax.text(
-            10.3,
-            y + 0.25,
-            f"WP{piece} {d}/{target}",
-            ha="right",
-            va="center",
-            fontsize=8,
-        )
+        text = f"WP{piece} {d}/{target}"
+        ax.text(10.3, y + 0.25, text, ha="right", va="center", fontsize=8)
     title = f"step {steps}" + ("   LOCKED" if locked else "")
-    ax.text(
-        0.3,
-        8.6,
-        title,
-        ha="left",
-        va="top",
-        fontsize=10,
-        color="red" if locked else "black",
-    )
+    color = "red" if locked else "black"
+    ax.text(0.3, 8.6, title, ha="left", va="top", fontsize=10, color=color)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 

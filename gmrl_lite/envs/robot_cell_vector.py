@@ -1,16 +1,15 @@
 """Many robot cells stepped in one numpy call (Gymnasium 1.x vector env).
 
-Each step is a handful of gathers from the tables of `robot_cell`, so the
-vector env follows the single env's rules exactly and runs millions of
-cell-steps per second.  Autoreset is Gymnasium 1.x *next-step*: the step that
-returns `terminated` or `truncated` still carries the finished episode's
-counters in `infos`; on the following step that cell is reset, its action is
-ignored, and it returns reward 0 and the starting observation.  With
-`start="random"` every reset and autoreset draws fresh delivered counts
-(stations empty) from the vector env's own `np_random`, so a seeded reset
-repeats them.  `reset(seed=[s0, s1, ...])` splits the cells into that many
-equal groups of consecutive cells, each with its own generator: the cells of
-one run of a batch then draw their starts as they would alone.
+Each step is a handful of gathers from the tables of `cell_rules`, so the
+vector env follows the single env's rules exactly.  Autoreset is Gymnasium
+1.x *next-step*: the step that returns `terminated` or `truncated` still
+carries the finished episode's counters in `infos`; on the following step
+that cell is reset, its action is ignored, and it returns reward 0 and the
+starting observation.  With `start="random"` every reset and autoreset
+draws fresh delivered counts (stations empty) from the vector env's own
+`np_random`, or, after `reset(seed=[s0, s1, ...])`, from one generator per
+equal group of consecutive cells: the cells of one run of a batch then draw
+their starts as they would alone.
 """
 
 from __future__ import annotations
@@ -18,15 +17,15 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from gmrl_lite.envs import render
 from gmrl_lite.envs.cell_rules import (
     N_ACTIONS,
-    N_OBS,
     N_OCC,
-    decode_occupancy,
+    check_int,
+    check_options,
     make_state,
     random_delivered,
 )
@@ -38,18 +37,11 @@ class RobotCellVectorEnv(VectorEnv):
 
     Actions: int array `(num_envs, 2)`, `[a_scara, a_six_axis]` per cell.
     Observations: float32 `(num_envs, 29)`.  Rewards: the team reward,
-    float32 `(num_envs,)`.  `infos` (every step, all cells, no masks):
-
-    | key                  | shape           | meaning                                 |
-    |----------------------|-----------------|-----------------------------------------|
-    | `reward_per_robot`   | (N, 2) float32  | each robot's reward this step           |
-    | `delivered`          | (N, 2) int16    | WP1, WP2 delivered towards the target   |
-    | `delivered_by_robot` | (N, 2) int64    | pieces delivered by SCARA, 6-axis       |
-    | `locked`             | (N,) bool       | the cell is in a locked state           |
-    | `steps`              | (N,) int32      | steps taken in this episode             |
-
-    Read the episode's figures on the step where `terminated | truncated`.
-    Keyword arguments are those of `RobotCellEnv` (rewards, target, ...).
+    float32 `(num_envs,)`.  `infos`, every step for all cells:
+    `reward_per_robot` (N, 2) float32, `delivered` (N, 2) int16 per type,
+    `delivered_by_robot` (N, 2) int64, `locked` (N,) bool, `steps` (N,)
+    int32; read an episode's figures on its `terminated | truncated` step.
+    Keyword arguments are those of `RobotCellEnv`.
     """
 
     metadata = {
@@ -66,23 +58,17 @@ class RobotCellVectorEnv(VectorEnv):
         max_episode_steps: int = 1000,
         **kwargs: Any,
     ):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        # one single env checks the arguments and shares its tables
-        self._single = RobotCellEnv(
-            render_mode=render_mode, max_episode_steps=max_episode_steps, **kwargs
-        )
-        self.tables = self._single.tables
+        check_int("num_envs", num_envs, 1)
+        cell = RobotCellEnv(render_mode, max_episode_steps=max_episode_steps, **kwargs)
+        self.tables, self.start = cell.tables, cell.start  # checked by the single env
         self.num_envs = num_envs
         self.render_mode = render_mode
         self.max_episode_steps = max_episode_steps
-        self.truncated_reward = np.float32(self._single.truncated_reward)
-        self.single_action_space = spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
+        self.truncated_reward = np.float32(cell.truncated_reward)
+        self.single_action_space = cell.action_space
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self.single_observation_space = spaces.Box(0.0, 1.0, (N_OBS,), np.float32)
+        self.single_observation_space = cell.observation_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self._start = self.tables.initial_state
-        self.start = self._single.start
         self._state = None
         self._rngs: list[np.random.Generator] | None = None  # one per group of cells
 
@@ -116,12 +102,7 @@ class RobotCellVectorEnv(VectorEnv):
             super().reset(seed=seed)
             if seed is not None:
                 self._rngs = None
-        options = options or {}
-        unknown = set(options) - {"occupancy", "delivered"}
-        if unknown:
-            raise ValueError(
-                f"unknown reset options {sorted(unknown)}; allowed: occupancy, delivered"
-            )
+        options = check_options(options)
         start = make_state(
             self.tables,
             options.get("occupancy", (0, 0, 0)),
@@ -195,7 +176,7 @@ class RobotCellVectorEnv(VectorEnv):
             state[done] = (
                 self._random_starts(np.flatnonzero(done))
                 if self.start == "random"
-                else self._start
+                else self.tables.initial_state
             )
             reward[done] = 0.0
             rpr[done] = 0.0
@@ -211,21 +192,7 @@ class RobotCellVectorEnv(VectorEnv):
         """One frame per cell (`render_mode` "ansi" or "rgb_array")."""
         if self.render_mode is None:
             return None
-        from gmrl_lite.envs import render
-
-        t = self.tables
-        frames = []
-        for s, n in zip(self._state, self._steps, strict=True):
-            d = t.delivered[s]
-            args = (
-                decode_occupancy(int(t.occupancy[s])),
-                (int(d[0]), int(d[1])),
-                t.target,
-                int(n),
-            )
-            frames.append(
-                render.render_ansi(*args)
-                if self.render_mode == "ansi"
-                else render.render_rgb(*args)
-            )
-        return tuple(frames)
+        return tuple(
+            render.frame(self.render_mode, self.tables, s, n)
+            for s, n in zip(self._state, self._steps, strict=True)
+        )
