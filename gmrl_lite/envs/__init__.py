@@ -1,13 +1,6 @@
-"""The robot cell: `gmrl_lite/RobotCell-v0` (single and vector) and its PettingZoo twin.
-
-`import gmrl_lite` registers the env, so
-
-    env = gym.make("gmrl_lite/RobotCell-v0")
-    envs = gym.make_vec("gmrl_lite/RobotCell-v0", num_envs=64,
-                        vectorization_mode="vector_entry_point")
-
-both work; `make_robot_cell_vec` is the short form of the second.
-`check_env_id` checks any Gymnasium id (ale-py's ALE/ ids too).
+"""The robot cell: `gmrl_lite/RobotCell-v0` (single and vector, registered on
+`import gmrl_lite`; `make_robot_cell_vec` is the short form of `gym.make_vec`)
+and its PettingZoo twin; `check_env_id` checks any Gymnasium id.
 """
 
 from __future__ import annotations
@@ -33,11 +26,8 @@ if ENV_ID not in gym.registry:
 def make_robot_cell_vec(
     num_envs: int, seed: int | None = None, **kwargs: Any
 ) -> RobotCellVectorEnv:
-    """`num_envs` robot cells in one numpy vector env, reset with `seed`.
-
-    `kwargs` are `RobotCellEnv`'s (rewards, target, max_episode_steps, ...).
-    The env is returned already reset, so a trainer may step it at once.
-    """
+    """`num_envs` robot cells in one numpy vector env, already reset with
+    `seed`; `kwargs` are `RobotCellEnv`'s."""
     envs = gym.make_vec(
         ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs
     )

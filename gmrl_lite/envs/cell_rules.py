@@ -261,8 +261,11 @@ def cell_tables(
     return tables
 
 
-def make_state(tables: CellTables, occupancy=(0, 0, 0), delivered=(0, 0)) -> int:
-    """The integer state of a given occupancy and delivered counts, checked."""
+def make_state(tables: CellTables, occupancy: Any = None, delivered: Any = None) -> int:
+    """The integer state of an occupancy (default empty) and delivered counts
+    (default none), checked."""
+    occupancy = (0, 0, 0) if occupancy is None else occupancy
+    delivered = (0, 0) if delivered is None else delivered
     cells = tuple(int(c) for c in occupancy)
     if len(cells) != 3 or any(c not in (EMPTY, WP1, WP2) for c in cells):
         raise ValueError(
@@ -315,6 +318,13 @@ def check_joint_action(action: Any) -> tuple[int, int]:
             f"action must be two integers in [0, {N_ACTIONS}) (one per robot), got {action!r}"
         )
     return a0, a1
+
+
+def check_choice(name: str, value: Any, allowed: tuple) -> Any:
+    """`value` if it is one of `allowed`, else a ValueError naming it."""
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+    return value
 
 
 def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:

@@ -1,14 +1,10 @@
-"""Two reference controllers for the cell, and a loop that runs an episode.
+"""Two reference controllers for the cell, and loops that run episodes.
 
 `RandomController` picks each robot's move uniformly: the floor a learner
-must beat.  `RuleBasedController` is a hand-written supervisor: among the
-100 joint moves it never takes one that locks the cell, prefers unloading,
-then advancing, then loading, loads only types still short of their target
-and lets the lagging type go first.  With the routes of `robot_cell` (no
-dead ends) that is enough: from the empty cell it delivers the 20 + 20
-order in 86 steps (the optimum is 83, `optimal.optimal_task_time`).  Both
-map an observation (29,) to a joint action (2,), or a batch (N, 29) to
-(N, 2).
+must beat.  `RuleBasedController` is a hand-written supervisor that never
+locks the cell; from the empty cell it takes 86 steps (the optimum is 83,
+`optimal.optimal_task_time`).  Both map an observation (29,) to a joint
+action (2,), or a batch (N, 29) to (N, 2).
 """
 
 from __future__ import annotations
@@ -29,9 +25,9 @@ from gmrl_lite.envs.cell_rules import (
     decode_occupancy,
     step_occupancy,
 )
+from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 
-# What a move that runs is worth: unloading first, then advancing, then
-# loading; waiting and homing are worth nothing.
+# What a move that runs is worth: unload > advance > load > wait, home.
 _VALUE = [
     0 if piece is None else 100 if dst == "OUT" else 1 if src in ("IN1", "IN2") else 10
     for _, piece, src, dst in MOVES
@@ -48,19 +44,13 @@ class RandomController:
         self.rng = np.random.default_rng(seed)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs)
-        shape = obs.shape[:-1] + (2,)
-        return self.rng.integers(0, N_ACTIONS, size=shape)
+        return self.rng.integers(0, N_ACTIONS, size=np.shape(obs)[:-1] + (2,))
 
 
 def _best_table() -> np.ndarray:
-    """best[occ, lagging type, open types]: the rule-based joint action.
-
-    `open types` is a 2-bit mask (1: WP1 still short of its target, 2: WP2).
-    A joint action scores the `_VALUE` of the moves that run, +0.5 for
-    loading the lagging type; moves into a locked state and loads of a
-    finished type are never taken.
-    """
+    """best[occ, lagging type, open types (bit 1: WP1 short of its target, bit
+    2: WP2)]: the joint action of the highest `_VALUE`, +0.5 for loading the
+    lagging type, that neither locks the cell nor loads a finished type."""
     score = np.full((N_OCC, 3, 4, 100), -np.inf)
     for occ in range(N_OCC):
         cells = decode_occupancy(occ)
@@ -80,7 +70,7 @@ def _best_table() -> np.ndarray:
 
 
 class RuleBasedController:
-    """A hand-written supervisor: never lock, unload > advance > load, keep types level."""
+    """Never lock, unload > advance > load, load only open types, lagging first."""
 
     def __init__(self) -> None:
         self.best = _best_table()  # (27, 3, 4) joint action
@@ -123,12 +113,10 @@ def evaluate(
     controller: Any, episodes: int, *, seed: int | None = 0, **kwargs: Any
 ) -> dict[str, np.ndarray]:
     """Run `episodes` episodes in one vector env; per-episode figures as arrays."""
-    from gmrl_lite.envs import make_robot_cell_vec
-
     n = min(episodes, 256)
-    envs = make_robot_cell_vec(n, seed=seed, **kwargs)
+    envs = RobotCellVectorEnv(n, **kwargs)
     obs, _ = envs.reset(seed=seed)
-    returns = np.zeros(n)
+    returns, target = np.zeros(n), envs.tables.target
     out: dict[str, list] = {"task_time": [], "return": [], "locked": [], "success": []}
     started = n  # episodes started so far
     active = np.ones(n, bool)
@@ -139,9 +127,7 @@ def evaluate(
             out["task_time"].append(int(info["steps"][k]))
             out["return"].append(float(returns[k]))
             out["locked"].append(bool(info["locked"][k]))
-            out["success"].append(
-                bool((info["delivered"][k] == envs.tables.target).all())
-            )
+            out["success"].append(bool((info["delivered"][k] == target).all()))
             returns[k] = 0.0
             if started < episodes:
                 started += 1

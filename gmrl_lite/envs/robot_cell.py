@@ -16,6 +16,7 @@ from gmrl_lite.envs.cell_rules import (
     START_MODES,
     WP1,
     WP2,
+    check_choice,
     check_int,
     check_joint_action,
     check_options,
@@ -33,22 +34,19 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
 
     A SCARA (robot 0) and a 6-axis arm (robot 1) move two kinds of work piece
     through three shared stations: WP1 IN1 -> S1 -> S2 -> S3 -> OUT, WP2
-    IN2 -> S2 -> S3 -> S1 -> OUT.  The task: deliver 20 WP1 and 20 WP2 in as
-    few steps as possible without locking the cell.  The paper's simulator
+    IN2 -> S2 -> S3 -> S1 -> OUT, until 20 of each are delivered, in as few
+    steps as possible and without locking the cell.  The paper's simulator
     was never published; this is the project's reading of it (SPEC §3).
 
     ## Action Space
 
-    `MultiDiscrete([10, 10])`, `[a_scara, a_six_axis]`: 0 wait, 1 load WP1
-    IN1->S1, 2 WP1 S1->S2, 3 WP1 S2->S3, 4 unload WP1 S3->OUT, 5 load WP2
-    IN2->S2, 6 WP2 S2->S3, 7 WP2 S3->S1, 8 unload WP2 S1->OUT, 9 home
-    (`cell_rules.MOVES`).  Both robots reach every move; with
-    `split_loading=True` the SCARA loads only from IN1 and the 6-axis only
-    from IN2, so neither can finish alone.  A move whose source lacks the
-    right piece, whose destination is taken or which the robot cannot reach
-    is refused (a wasted step).  Every move takes one step.  Both moves are
-    checked against the occupancy at the start of the step; if both run and
-    touch a common station, the SCARA is served and the 6-axis refused.
+    `MultiDiscrete([10, 10])`, `[a_scara, a_six_axis]`: the ten moves of
+    `cell_rules.MOVES` (0 wait, 1-4 WP1's route, 5-8 WP2's, 9 home).  Both
+    robots reach every move (`split_loading=True`: the SCARA loads only from
+    IN1, the 6-axis only from IN2).  A move whose source lacks the piece,
+    whose destination is taken or which the robot cannot reach is refused.
+    Moves take one step and are checked against the occupancy at the step's
+    start; if both touch a common station, the SCARA is served.
 
     ## Observation Space
 
@@ -58,59 +56,49 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Rewards
 
-    | Event (paper's table)                               | Default | Argument           |
-    |-----------------------------------------------------|---------|--------------------|
-    | each step                                           | -0.1    | `step_reward`      |
-    | reaching a locked state (episode terminates)        | -100    | `locked_reward`    |
-    | not done after 1000 steps (episode truncated)       | -100    | `truncated_reward` |
-    | one type reaches its target, the other below 75 %   | -30     | `unequal_reward`   |
-    | each work piece delivered towards its target        | +50     | `output_reward`    |
-    | both targets reached (episode terminates)           | +500    | `target_reward`    |
+    | Event (paper's table)                             | Default | Argument           |
+    |---------------------------------------------------|---------|--------------------|
+    | each step (the table's -1 would make locking pay) | -0.1    | `step_reward`      |
+    | reaching a locked state (episode terminates)      | -100    | `locked_reward`    |
+    | not done after 1000 steps (episode truncated)     | -100    | `truncated_reward` |
+    | one type reaches its target, the other below 75 % | -30     | `unequal_reward`   |
+    | each work piece delivered towards its target      | +50     | `output_reward`    |
+    | both targets reached (episode terminates)         | +500    | `target_reward`    |
 
-    The paper's table says -1 per step, its prose -0.1; with -1 a 1000-step
-    episode would cost ten locks, so a poor policy would learn to lock early.
-    The input buffers never run empty: a piece delivered after its type
-    reached the target is surplus and earns nothing (`finite_order=True`:
-    the buffers hold exactly the order, so there is no surplus).  Rewards
-    are shared (the team reward); with `shared_reward=False` each robot gets
-    the step penalty, +50 for the pieces *it* delivered and the shared
-    events.  `info["reward_per_robot"]` always holds both robots' rewards.
+    A piece beyond its type's target is surplus and earns nothing
+    (`finite_order=True`: the buffers hold exactly the order, no surplus).
+    Rewards are shared; with `shared_reward=False` each robot gets the step
+    penalty, +50 for its own pieces and the shared events.
 
     ## Starting State
 
-    `start="empty"` (default): empty stations, nothing delivered; the cell
-    has no randomness.  `start="random"`: empty stations, delivered counts
-    drawn from `self.np_random`, each in [0, target], not both complete
-    (exploring starts, for training).  `reset(options={"occupancy": (c1, c2,
-    c3), "delivered": (d1, d2)})` starts elsewhere (not in a finished cell).
+    `start="empty"` (default): empty stations, nothing delivered, no
+    randomness.  `start="random"`: delivered counts drawn from
+    `self.np_random`, each in [0, target], not both complete (exploring
+    starts).  `reset(options={"occupancy": (c1, c2, c3), "delivered": (d1,
+    d2)})` starts elsewhere (not in a finished cell).
 
     ## Episode End
 
-    1. Termination: a locked state, (S1, S2, S3) = (WP1, WP1, WP2) or (WP1,
-       WP2, WP2), where no move is possible (with `finite_order=True` also a
-       cell whose last piece of a type is blocked).
-    2. Termination: both targets reached.
-    3. Truncation: `max_episode_steps` (1000) steps (reward -100 added).
-
-    From every reachable unlocked state both targets can still be reached
-    (no dead ends).  The optimal task time is 83 steps (`envs.optimal`).
-    `info`: `reward_per_robot`, `delivered` per type, `delivered_by_robot`,
-    `loaded` and `surplus` per type (each (2,)), `locked`, `steps`.
+    Termination in a locked state, (S1, S2, S3) = (WP1, WP1, WP2) or (WP1,
+    WP2, WP2) (with `finite_order=True` also a blocked last piece), or when
+    both targets are reached; truncation after `max_episode_steps` (1000).
+    There are no dead ends; the optimal task time is 83 steps
+    (`envs.optimal`).  `info`: `reward_per_robot`, `delivered`,
+    `delivered_by_robot`, `loaded`, `surplus` (each (2,)), `locked`, `steps`.
 
     ## Arguments
 
-    `target` (20 of each type), `max_episode_steps` (1000), `shared_reward`
-    (True), the `*_reward`s above, `unequal_fraction` (0.75),
-    `finite_order` (False), `split_loading` (False), `start` ("empty" or
-    "random") and `render_mode` (None, "ansi" or "rgb_array").
+    `target` (20), `max_episode_steps` (1000), `shared_reward` (True), the
+    `*_reward`s above, `unequal_fraction` (0.75), `finite_order` (False),
+    `split_loading` (False), `start` ("empty") and `render_mode` (None,
+    "ansi" or "rgb_array").
 
     ```python
     >>> import gymnasium as gym
     >>> import gmrl_lite
     >>> env = gym.make("gmrl_lite/RobotCell-v0")
     >>> obs, info = env.reset(seed=0)
-    >>> obs.shape, int(obs.argmax())
-    ((29,), 0)
     >>> obs, reward, terminated, truncated, info = env.step([1, 5])  # load both
     >>> env.unwrapped.occupancy, round(float(reward), 2)
     ((1, 2, 0), -0.1)
@@ -119,9 +107,8 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Vectorized environment
 
-    `gym.make_vec("gmrl_lite/RobotCell-v0", num_envs=N,
-    vectorization_mode="vector_entry_point")`: `RobotCellVectorEnv`, numpy,
-    next-step autoreset.
+    `gym.make_vec(..., vectorization_mode="vector_entry_point")`:
+    `RobotCellVectorEnv`, numpy, next-step autoreset.
 
     ## Version History
     * v0: Initial version (routes without dead ends since 2026-12-12).
@@ -137,12 +124,8 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
         start: str = "empty",
         **rules: Any,
     ):
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
-            )
-        if start not in START_MODES:
-            raise ValueError(f"start must be one of {START_MODES}, got {start!r}")
+        check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
+        check_choice("start", start, START_MODES)
         check_int("max_episode_steps", max_episode_steps, 1)
         self.tables = tables_from_kwargs(**rules)
         self.render_mode = render_mode
@@ -190,10 +173,7 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
         delivered = options.get("delivered")
         if delivered is None and self.start == "random":
             delivered = random_delivered(t, self.np_random, 1)[0]
-        occupancy = options.get("occupancy", (0, 0, 0))
-        self._state = make_state(
-            t, occupancy, (0, 0) if delivered is None else delivered
-        )
+        self._state = make_state(t, options.get("occupancy"), delivered)
         self._steps = 0
         self._done = False
         occ = self.occupancy  # pieces in the cell or already delivered were loaded

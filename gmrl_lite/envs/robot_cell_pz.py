@@ -4,7 +4,6 @@ Agents `"scara"` and `"six_axis"` each choose one of 10 moves
 (`Discrete(10)`) and see the same 29-number observation.  The rules, rewards
 and arguments are `RobotCellEnv`'s; each agent's reward is its entry of
 `reward_per_robot` (the team reward unless `shared_reward=False`).
-`split_loading`, `finite_order` and `start` work as in `RobotCellEnv`.
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ import numpy as np
 from gymnasium import logger, spaces
 from pettingzoo import ParallelEnv
 
-from gmrl_lite.envs.cell_rules import N_ACTIONS, N_OBS, ROBOTS
+from gmrl_lite.envs.cell_rules import N_ACTIONS, RESET_OPTIONS, ROBOTS
 from gmrl_lite.envs.robot_cell import RobotCellEnv
 
 
@@ -38,7 +37,7 @@ class RobotCellParallelEnv(ParallelEnv):
 
     @functools.cache  # noqa: B019  (one space object per agent)
     def observation_space(self, agent: str) -> spaces.Box:
-        return spaces.Box(0.0, 1.0, (N_OBS,), np.float32)
+        return self.cell.observation_space
 
     @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Discrete:
@@ -48,16 +47,12 @@ class RobotCellParallelEnv(ParallelEnv):
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
         options = dict(options or {})
-        unknown = sorted(set(options) - {"occupancy", "delivered"})
-        if unknown:  # PettingZoo's API test passes options of its own
-            logger.warn(f"ignoring unknown reset options {unknown}")
-            options = {k: v for k, v in options.items() if k not in unknown}
+        if unknown := sorted(set(options) - set(RESET_OPTIONS)):
+            logger.warn(f"ignoring unknown reset options {unknown}")  # PettingZoo's
+            options = {k: v for k, v in options.items() if k in RESET_OPTIONS}
         obs, info = self.cell.reset(seed=seed, options=options)
         self.agents = list(self.possible_agents)
-        return (
-            {a: obs.copy() for a in self.agents},
-            {a: dict(info) for a in self.agents},
-        )
+        return {a: obs.copy() for a in self.agents}, {a: dict(info) for a in ROBOTS}
 
     def step(self, actions: dict[str, Any]):
         missing = [a for a in self.agents if a not in actions]
@@ -67,18 +62,19 @@ class RobotCellParallelEnv(ParallelEnv):
                 f"actions must name exactly the live agents {self.agents}; "
                 f"missing {missing}, unknown {extra}"
             )
-        joint = (actions[ROBOTS[0]], actions[ROBOTS[1]])
-        obs, _, terminated, truncated, info = self.cell.step(joint)
-        per_robot = info["reward_per_robot"]
+        obs, _, term, trunc, info = self.cell.step([actions[a] for a in ROBOTS])
         agents = self.agents
         result = (
             {a: obs.copy() for a in agents},
-            {a: float(per_robot[k]) for k, a in enumerate(agents)},
-            {a: terminated for a in agents},
-            {a: truncated for a in agents},
+            {
+                a: float(r)
+                for a, r in zip(agents, info["reward_per_robot"], strict=True)
+            },
+            {a: term for a in agents},
+            {a: trunc for a in agents},
             {a: dict(info) for a in agents},
         )
-        if terminated or truncated:
+        if term or trunc:
             self.agents = []
         return result
 

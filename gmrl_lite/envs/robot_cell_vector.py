@@ -44,26 +44,17 @@ class RobotCellVectorEnv(VectorEnv):
     Keyword arguments are those of `RobotCellEnv`.
     """
 
-    metadata = {
-        "render_modes": ["ansi", "rgb_array"],
-        "render_fps": 4,
-        "autoreset_mode": AutoresetMode.NEXT_STEP,
-    }
+    metadata = {**RobotCellEnv.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
-        self,
-        num_envs: int = 1,
-        render_mode: str | None = None,
-        *,
-        max_episode_steps: int = 1000,
-        **kwargs: Any,
+        self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any
     ):
         check_int("num_envs", num_envs, 1)
-        cell = RobotCellEnv(render_mode, max_episode_steps=max_episode_steps, **kwargs)
-        self.tables, self.start = cell.tables, cell.start  # checked by the single env
+        cell = RobotCellEnv(render_mode, **kwargs)  # checks the arguments
+        self.tables, self.start = cell.tables, cell.start
         self.num_envs = num_envs
         self.render_mode = render_mode
-        self.max_episode_steps = max_episode_steps
+        self.max_episode_steps = cell.max_episode_steps
         self.truncated_reward = np.float32(cell.truncated_reward)
         self.single_action_space = cell.action_space
         self.action_space = batch_space(self.single_action_space, num_envs)
@@ -104,9 +95,7 @@ class RobotCellVectorEnv(VectorEnv):
                 self._rngs = None
         options = check_options(options)
         start = make_state(
-            self.tables,
-            options.get("occupancy", (0, 0, 0)),
-            options.get("delivered", (0, 0)),
+            self.tables, options.get("occupancy"), options.get("delivered")
         )
         n = self.num_envs
         self._state = np.full(n, start, np.int64)
@@ -141,14 +130,11 @@ class RobotCellVectorEnv(VectorEnv):
 
     def _check_actions(self, action: Any) -> np.ndarray:
         a = np.asarray(action)
-        if a.shape != (self.num_envs, 2) or a.dtype.kind not in "iu":
+        ok = a.shape == (self.num_envs, 2) and a.dtype.kind in "iu"
+        if not ok or (a.size and (a.min() < 0 or a.max() >= N_ACTIONS)):
             raise ValueError(
-                f"actions must be an integer array of shape ({self.num_envs}, 2), values in "
-                f"[0, {N_ACTIONS}); got shape {a.shape}, dtype {a.dtype}"
-            )
-        if a.size and (a.min() < 0 or a.max() >= N_ACTIONS):
-            raise ValueError(
-                f"actions must be in [0, {N_ACTIONS}); got values from {a.min()} to {a.max()}"
+                f"actions must be an integer array of shape ({self.num_envs}, 2), values "
+                f"in [0, {N_ACTIONS}); got {a.dtype} {a.shape}: {a.tolist()!r:.60}"
             )
         return a
 
@@ -166,8 +152,7 @@ class RobotCellVectorEnv(VectorEnv):
         self._by_robot += t.delivered_by_robot[i]
         self._steps += 1
         terminated = t.done[state]
-        truncated = self._steps >= self.max_episode_steps
-        truncated &= ~terminated
+        truncated = (self._steps >= self.max_episode_steps) & ~terminated
         if truncated.any():
             reward[truncated] += self.truncated_reward
             rpr[truncated] += self.truncated_reward
@@ -178,12 +163,15 @@ class RobotCellVectorEnv(VectorEnv):
                 if self.start == "random"
                 else self.tables.initial_state
             )
-            reward[done] = 0.0
-            rpr[done] = 0.0
-            terminated[done] = False
-            truncated[done] = False
-            self._steps[done] = 0
-            self._by_robot[done] = 0
+            for arr in (
+                reward,
+                rpr,
+                terminated,
+                truncated,
+                self._steps,
+                self._by_robot,
+            ):
+                arr[done] = 0
         self._state = state
         self._prev_done = terminated | truncated
         return t.obs[state], reward, terminated, truncated, self._infos(rpr)
