@@ -1,16 +1,15 @@
 """Many robot cells stepped in one numpy call (Gymnasium 1.x vector env).
 
-Each step is a handful of gathers from the tables of `robot_cell`, so the
-vector env follows the single env's rules exactly and runs millions of
-cell-steps per second.  Autoreset is Gymnasium 1.x *next-step*: the step that
-returns `terminated` or `truncated` still carries the finished episode's
-counters in `infos`; on the following step that cell is reset, its action is
-ignored, and it returns reward 0 and the starting observation.  With
-`start="random"` every reset and autoreset draws fresh delivered counts
-(stations empty) from the vector env's own `np_random`, so a seeded reset
-repeats them.  `reset(seed=[s0, s1, ...])` splits the cells into that many
-equal groups of consecutive cells, each with its own generator: the cells of
-one run of a batch then draw their starts as they would alone.
+Each step is a handful of gathers from the tables of `cell_rules`, so the
+vector env follows the single env's rules exactly.  Autoreset is Gymnasium
+1.x *next-step*: the step that returns `terminated` or `truncated` still
+carries the finished episode's counters in `infos`; on the following step
+that cell is reset, its action is ignored, and it returns reward 0 and the
+starting observation.  With `start="random"` every reset and autoreset
+draws fresh delivered counts (stations empty) from the vector env's own
+`np_random`, or, after `reset(seed=[s0, s1, ...])`, from one generator per
+equal group of consecutive cells: the cells of one run of a batch then draw
+their starts as they would alone.
 """
 
 from __future__ import annotations
@@ -18,15 +17,15 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from gmrl_lite.envs import render
 from gmrl_lite.envs.cell_rules import (
     N_ACTIONS,
-    N_OBS,
     N_OCC,
-    decode_occupancy,
+    check_int,
+    check_options,
     make_state,
     random_delivered,
 )
@@ -38,51 +37,29 @@ class RobotCellVectorEnv(VectorEnv):
 
     Actions: int array `(num_envs, 2)`, `[a_scara, a_six_axis]` per cell.
     Observations: float32 `(num_envs, 29)`.  Rewards: the team reward,
-    float32 `(num_envs,)`.  `infos` (every step, all cells, no masks):
-
-    | key                  | shape           | meaning                                 |
-    |----------------------|-----------------|-----------------------------------------|
-    | `reward_per_robot`   | (N, 2) float32  | each robot's reward this step           |
-    | `delivered`          | (N, 2) int16    | WP1, WP2 delivered towards the target   |
-    | `delivered_by_robot` | (N, 2) int64    | pieces delivered by SCARA, 6-axis       |
-    | `locked`             | (N,) bool       | the cell is in a locked state           |
-    | `steps`              | (N,) int32      | steps taken in this episode             |
-
-    Read the episode's figures on the step where `terminated | truncated`.
-    Keyword arguments are those of `RobotCellEnv` (rewards, target, ...).
+    float32 `(num_envs,)`.  `infos`, every step for all cells:
+    `reward_per_robot` (N, 2) float32, `delivered` (N, 2) int16 per type,
+    `delivered_by_robot` (N, 2) int64, `locked` (N,) bool, `steps` (N,)
+    int32; read an episode's figures on its `terminated | truncated` step.
+    Keyword arguments are those of `RobotCellEnv`.
     """
 
-    metadata = {
-        "render_modes": ["ansi", "rgb_array"],
-        "render_fps": 4,
-        "autoreset_mode": AutoresetMode.NEXT_STEP,
-    }
+    metadata = {**RobotCellEnv.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
-        self,
-        num_envs: int = 1,
-        render_mode: str | None = None,
-        *,
-        max_episode_steps: int = 1000,
-        **kwargs: Any,
+        self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any
     ):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        # one single env checks the arguments and shares its tables
-        self._single = RobotCellEnv(
-            render_mode=render_mode, max_episode_steps=max_episode_steps, **kwargs
-        )
-        self.tables = self._single.tables
+        check_int("num_envs", num_envs, 1)
+        cell = RobotCellEnv(render_mode, **kwargs)  # checks the arguments
+        self.tables, self.start = cell.tables, cell.start
         self.num_envs = num_envs
         self.render_mode = render_mode
-        self.max_episode_steps = max_episode_steps
-        self.truncated_reward = np.float32(self._single.truncated_reward)
-        self.single_action_space = spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
+        self.max_episode_steps = cell.max_episode_steps
+        self.truncated_reward = np.float32(cell.truncated_reward)
+        self.single_action_space = cell.action_space
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self.single_observation_space = spaces.Box(0.0, 1.0, (N_OBS,), np.float32)
+        self.single_observation_space = cell.observation_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self._start = self.tables.initial_state
-        self.start = self._single.start
         self._state = None
         self._rngs: list[np.random.Generator] | None = None  # one per group of cells
 
@@ -116,16 +93,9 @@ class RobotCellVectorEnv(VectorEnv):
             super().reset(seed=seed)
             if seed is not None:
                 self._rngs = None
-        options = options or {}
-        unknown = set(options) - {"occupancy", "delivered"}
-        if unknown:
-            raise ValueError(
-                f"unknown reset options {sorted(unknown)}; allowed: occupancy, delivered"
-            )
+        options = check_options(options)
         start = make_state(
-            self.tables,
-            options.get("occupancy", (0, 0, 0)),
-            options.get("delivered", (0, 0)),
+            self.tables, options.get("occupancy"), options.get("delivered")
         )
         n = self.num_envs
         self._state = np.full(n, start, np.int64)
@@ -160,14 +130,11 @@ class RobotCellVectorEnv(VectorEnv):
 
     def _check_actions(self, action: Any) -> np.ndarray:
         a = np.asarray(action)
-        if a.shape != (self.num_envs, 2) or a.dtype.kind not in "iu":
+        ok = a.shape == (self.num_envs, 2) and a.dtype.kind in "iu"
+        if not ok or (a.size and (a.min() < 0 or a.max() >= N_ACTIONS)):
             raise ValueError(
-                f"actions must be an integer array of shape ({self.num_envs}, 2), values in "
-                f"[0, {N_ACTIONS}); got shape {a.shape}, dtype {a.dtype}"
-            )
-        if a.size and (a.min() < 0 or a.max() >= N_ACTIONS):
-            raise ValueError(
-                f"actions must be in [0, {N_ACTIONS}); got values from {a.min()} to {a.max()}"
+                f"actions must be an integer array of shape ({self.num_envs}, 2), values "
+                f"in [0, {N_ACTIONS}); got {a.dtype} {a.shape}: {a.tolist()!r:.60}"
             )
         return a
 
@@ -185,8 +152,7 @@ class RobotCellVectorEnv(VectorEnv):
         self._by_robot += t.delivered_by_robot[i]
         self._steps += 1
         terminated = t.done[state]
-        truncated = self._steps >= self.max_episode_steps
-        truncated &= ~terminated
+        truncated = (self._steps >= self.max_episode_steps) & ~terminated
         if truncated.any():
             reward[truncated] += self.truncated_reward
             rpr[truncated] += self.truncated_reward
@@ -195,14 +161,17 @@ class RobotCellVectorEnv(VectorEnv):
             state[done] = (
                 self._random_starts(np.flatnonzero(done))
                 if self.start == "random"
-                else self._start
+                else self.tables.initial_state
             )
-            reward[done] = 0.0
-            rpr[done] = 0.0
-            terminated[done] = False
-            truncated[done] = False
-            self._steps[done] = 0
-            self._by_robot[done] = 0
+            for arr in (
+                reward,
+                rpr,
+                terminated,
+                truncated,
+                self._steps,
+                self._by_robot,
+            ):
+                arr[done] = 0
         self._state = state
         self._prev_done = terminated | truncated
         return t.obs[state], reward, terminated, truncated, self._infos(rpr)
@@ -211,21 +180,7 @@ class RobotCellVectorEnv(VectorEnv):
         """One frame per cell (`render_mode` "ansi" or "rgb_array")."""
         if self.render_mode is None:
             return None
-        from gmrl_lite.envs import render
-
-        t = self.tables
-        frames = []
-        for s, n in zip(self._state, self._steps, strict=True):
-            d = t.delivered[s]
-            args = (
-                decode_occupancy(int(t.occupancy[s])),
-                (int(d[0]), int(d[1])),
-                t.target,
-                int(n),
-            )
-            frames.append(
-                render.render_ansi(*args)
-                if self.render_mode == "ansi"
-                else render.render_rgb(*args)
-            )
-        return tuple(frames)
+        return tuple(
+            render.frame(self.render_mode, self.tables, s, n)
+            for s, n in zip(self._state, self._steps, strict=True)
+        )
