@@ -35,6 +35,8 @@ from gmrl_lite.plots import (
     label,
     legend_below,
     no_data,
+    panel_grid,
+    plot_band,
 )
 from gmrl_lite.stats import bin_edges, iqm_band
 
@@ -57,10 +59,8 @@ class Study:
     summary: pd.DataFrame
 
     def _table(self, name: str) -> pd.DataFrame:
-        parts = []
-        for key in self.summary.key:
-            table = read_table(self.root / "runs" / key, name)
-            parts.append(table.assign(key=key))
+        runs = self.root / "runs"
+        parts = [read_table(runs / k, name).assign(key=k) for k in self.summary.key]
         table = pd.concat(parts, ignore_index=True)
         half = [c for c in table.columns if table[c].dtype == np.float16]
         table = table.astype(dict.fromkeys(half, "float64"))  # stored in 16 bits
@@ -74,8 +74,8 @@ class Study:
 
     @cached_property
     def updates(self) -> pd.DataFrame:
-        """Per 5 training episodes (`episode`: the bin's end; a run of the
-        older form: per episode) and robot: mean and max Σ|M∘u| of the updates."""
+        """Per 5 training episodes (`episode`: the bin's end) and robot: mean
+        and max Σ|M∘u| of the updates."""
         return self._table("updates")
 
     @cached_property
@@ -115,22 +115,12 @@ def _style(name: str) -> dict[str, str]:
     return {"color": color, "ls": "--" if rest else "-"}
 
 
-def plot_band(
-    ax: Axes,
-    band: pd.DataFrame,
-    by: str = "setting",
-    x: str = "episode",
-    label_order: Sequence[str] | None = None,
+def _plot(
+    ax: Axes, band: pd.DataFrame, order: Sequence[str], x: str = "episode"
 ) -> Axes:
-    """Per value of `by`, a line (the IQM) and a shaded band (the CI); "no
-    data" when `band` is empty."""
-    for name in label_order or list(dict.fromkeys(band[by])):
-        part = band[band[by] == name].sort_values(x)
-        if len(part):
-            style = _style(str(name))
-            marker = "o" if len(part) == 1 else None
-            ax.plot(part[x], part.iqm, label=str(name), marker=marker, **style)
-            ax.fill_between(part[x], part.low, part.high, alpha=0.2, lw=0, **style)
+    """The IQM bands of the settings in `order` (`plots.plot_band`, styled
+    by `_style`); "no data" when `band` is empty."""
+    plot_band(ax, band, x=x, label_order=order, style=_style)
     if not ax.lines:
         no_data(ax)
     ax.grid(alpha=0.3)
@@ -147,10 +137,10 @@ def _bars(
     runs = study.summary.setting.value_counts()
     ticks = []
     for i, (name, b) in enumerate(band.iterrows()):
-        style = _style(name)
+        color, ls = _style(name).values()
         err = [[b.iqm - b.low], [b.high - b.iqm]]
-        kw = {"color": style["color"], "hatch": "//" if style["ls"] == "--" else None}
-        ax.bar(i, b.iqm, yerr=err, alpha=0.45, capsize=4, **kw)
+        hatch = "//" if ls == "--" else None
+        ax.bar(i, b.iqm, yerr=err, alpha=0.45, capsize=4, color=color, hatch=hatch)
         v = seeds.loc[seeds.setting == name, y]
         ax.scatter(i + np.linspace(-0.2, 0.2, len(v)), v, s=12, c="k", zorder=3)
         n, total = len(v), runs.get(name, 0)
@@ -168,28 +158,14 @@ def _finish(
 ) -> Figure:
     """Title, the caption 'IQM over N seeds, 95 % bootstrap CI', panel
     titles at 10 pt and one legend under the panels."""
-    n = pd.concat([b.n for b in bands]).dropna().astype(int)
-    if not len(n):
-        seeds = "0"
-    else:
-        seeds = f"{n.max()}" if n.min() == n.max() else f"{n.min()}–{n.max()}"
+    n = sorted(set(pd.concat([b.n for b in bands]).dropna().astype(int))) or [0]
+    seeds = f"{n[0]}" if len(n) == 1 else f"{n[0]}–{n[-1]}"
     caption = f"IQM over {seeds} seeds, 95 % bootstrap CI" + (note and f"; {note}")
     fig.suptitle(f"{title}\n{caption}", fontsize=11)
     for ax in fig.axes:
         ax.title.set_fontsize(10)
     legend_below(fig)
     return fig
-
-
-def _panels(ratios: Sequence[float] = (1, 1)) -> tuple[Figure, list[Axes]]:
-    fig, axes = plt.subplots(
-        1,
-        len(ratios),
-        figsize=(WIDTH, 4.2),
-        width_ratios=ratios,
-        layout="constrained",
-    )
-    return fig, list(axes)
 
 
 def _curve_and_bars(
@@ -200,7 +176,7 @@ def _curve_and_bars(
     ep = study.episodes[study.episodes.setting.isin(settings)]
     ep = ep[ep.success.astype(bool)] if y == "steps" else ep  # task time: successful
     test = ep[ep.phase == "test"]
-    fig, (ax, bx) = _panels((3, 2))
+    fig, (ax, bx) = panel_grid(2, height=4.2, width_ratios=(3, 2))
     if y == "reward_scara":
         x, curve = "episode", iqm_band(ep[ep.phase == "train"], "episode", y, bin=BIN)
         ax.set(title="over training", xlabel="training episode")
@@ -211,7 +187,7 @@ def _curve_and_bars(
         curve = iqm_band(q, x, y)
         ax.set(title="over the test episodes: quantiles per seed")
         ax.set_xlabel("share of a seed's test episodes with a smaller value")
-    plot_band(ax, curve, x=x, label_order=settings)
+    _plot(ax, curve, settings, x)
     bars = _bars(bx, study, test, y, settings)
     tests = study.summary.test_episodes.max()
     what = label("task_time" if y == "steps" else y)  # steps of successful episodes
@@ -232,9 +208,9 @@ def fig_gradients(study: Study, methods: Sequence[str] = METHODS) -> Figure:
     peak = up.assign(episode=bin_edges(up.episode, BIN))
     peak = peak.groupby(["setting", "seed", "episode"]).update_abs_max.max()
     peak = iqm_band(peak.reset_index(), "episode", "update_abs_max")
-    fig, axes = _panels()
+    fig, axes = panel_grid(2, height=4.2)
     for ax, band, what in zip(axes, (mean, peak), ("mean", "max"), strict=True):
-        plot_band(ax, band, label_order=methods)
+        _plot(ax, band, methods)
         ax.set(title=f"{what} per {BIN} episodes", xlabel="training episode")
         ax.set_ylabel("Σ|M∘u| per backward pass")
     axes[1].set_yscale("log")
@@ -253,9 +229,9 @@ def fig_active_neurons(study: Study, methods: Sequence[str] = METHODS) -> Figure
     la = la.assign(pct=100 * la.active_neuron_share, position=names.map(order.index))
     curve = iqm_band(la, "episode", "pct", bin=BIN)
     per_layer = iqm_band(la, "position", "pct")
-    fig, (ax, bx) = _panels()
-    plot_band(ax, curve, label_order=methods)
-    plot_band(bx, per_layer, x="position", label_order=methods)
+    fig, (ax, bx) = panel_grid(2, height=4.2)
+    _plot(ax, curve, methods)
+    _plot(bx, per_layer, methods, "position")
     ax.set(title="mean over weight layers", xlabel="training episode")
     bx.set(title="per layer, mean over training", xlabel="layer")
     bx.set_xticks(range(len(order)), order, rotation=30, ha="right", fontsize=SMALL)
@@ -284,12 +260,12 @@ def fig_active_gradients_by_network(study: Study) -> Figure:
     settings = [s for s in NETWORK_SETTINGS if not s.startswith("wogm")]
     la = study.layers[study.layers.setting.isin(settings)]
     la = la[la.layer.astype(str).str.endswith(".weight")]
-    fig, axes = _panels()
+    fig, axes = panel_grid(2, height=4.2)
     bands = []
     cols = {"active_mask": "M = 1", "mean_momentum": "M_ζ"}
     for ax, (col, what) in zip(axes, cols.items(), strict=True):
         band = iqm_band(la.assign(pct=100 * la[col]), "episode", "pct", bin=BIN)
-        plot_band(ax, band, label_order=settings)
+        _plot(ax, band, settings)
         ax.set(title=f"mean of {what} over weight layers", xlabel="training episode")
         ax.set_ylabel("active weights (%)")
         bands.append(band)
@@ -315,8 +291,8 @@ def fig_convergence(study: Study) -> Figure:
     s = study.summary[study.summary.setting.isin(METHODS)]
     limit = int(s.train_episodes.max())
     s = s.assign(converged=s.train_converged_episode.fillna(limit + 1))
-    fig, (ax, bx) = _panels((3, 2))
-    plot_band(ax, curve, label_order=METHODS)
+    fig, (ax, bx) = panel_grid(2, height=4.2, width_ratios=(3, 2))
+    _plot(ax, curve, METHODS)
     ax.axhline(CONVERGED, c="k", ls=":", label=f"converged ({CONVERGED:g})")
     bars = _bars(bx, study, s, "converged", METHODS)
     never = s[s.train_converged_episode.isna()]
@@ -377,7 +353,7 @@ def fig_spikes(
     d = pd.DataFrame(rows, columns=["setting", "seed", "offset", "ratio"])
     band = iqm_band(d, "offset", "ratio", bin=5)
     fig, ax = plt.subplots(figsize=(WIDTH, 3.6), layout="constrained")
-    plot_band(ax, band, x="offset", label_order=methods)
+    _plot(ax, band, methods, "offset")
     ax.axvline(0, c="k", ls=":", lw=0.8)
     ax.set(
         xlabel="training episodes from a mask recomputation",

@@ -1,21 +1,17 @@
-"""Matplotlib figures the notebooks share.  Every function returns its Figure
-(and does not show it), so a notebook, a widget or a script decides what to
-do with it; matplotlib only, no seaborn.
+"""Matplotlib figures the notebooks share; each function returns its Figure
+(it does not show it), matplotlib only.
 
-Every figure is drawn for what a student sees: JupyterLab's output area at
-its default width is about 900 px and the inline backend draws 100 px per
-inch, so a figure is `WIDTH` inches wide (wider ones are shrunk, and their
-text with them), its text is at least `MIN_FONT` points, its layout is
-matplotlib's constrained layout (nothing clipped), one legend sits under the
-panels, and columns are named by `LABELS` (λ, not ``lam``).
-`layout_problems(fig)` lists what breaks these rules; a panel without data
-says so instead of raising.
+A figure is drawn for JupyterLab's output area (about 900 px at the inline
+backend's 100 px per inch): `WIDTH` inches wide, text of at least
+`MIN_FONT` points, constrained layout (nothing clipped), one legend under
+the panels, columns named by `LABELS` (λ, not ``lam``); a panel without
+data says so instead of raising.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -27,6 +23,8 @@ from matplotlib.figure import Figure
 from matplotlib.legend import Legend
 from matplotlib.ticker import MaxNLocator
 from matplotlib.transforms import blended_transform_factory
+
+from gmrl_lite.stats import iqm_band
 
 WIDTH = 8.8
 """Figure width in inches: with the inline backend's 0.1 in of padding a
@@ -119,12 +117,7 @@ def panel_grid(
     nrows = math.ceil(n / ncols)
     size = (WIDTH, height * nrows) if n > 1 else (0.75 * WIDTH, height + 0.6)
     fig, axes = plt.subplots(
-        nrows,
-        ncols,
-        figsize=size,
-        layout="constrained",
-        squeeze=False,
-        **kwargs,
+        nrows, ncols, figsize=size, layout="constrained", squeeze=False, **kwargs
     )
     flat = list(axes.flat)
     for ax in flat[n:]:
@@ -134,17 +127,27 @@ def panel_grid(
 
 def no_data(ax: Axes, text: str = "no data") -> None:
     """Say on `ax` that there is nothing to draw (instead of an empty frame)."""
-    ax.text(
-        0.5,
-        0.5,
-        text,
-        ha="center",
-        va="center",
-        transform=ax.transAxes,
-        color="0.35",
-        fontsize=10,
-        wrap=True,
-    )
+    where = {"ha": "center", "va": "center", "transform": ax.transAxes}
+    ax.text(0.5, 0.5, text, **where, color="0.35", fontsize=10, wrap=True)
+
+
+def dress(
+    ax: Axes,
+    title: str,
+    xlabel: str | None = None,
+    *,
+    empty: str | None = "no data",
+    grid: str = "both",
+) -> Axes:
+    """The one styling of a panel: its title at 10 pt, its x label, a light
+    grid, and `empty` written on it when it has no line."""
+    ax.set_title(title, fontsize=10)
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
+    ax.grid(alpha=0.3, axis=grid)
+    if empty and not ax.lines:
+        no_data(ax, empty)
+    return ax
 
 
 def legend_below(
@@ -159,11 +162,9 @@ def legend_below(
                 entries.setdefault(text, handle)
         if ax.get_legend():
             ax.get_legend().remove()
-    if not entries:
-        return None
-
-    def make(n: int) -> Legend:
-        return fig.legend(
+    renderer = getattr(fig.canvas, "get_renderer", lambda: None)()
+    for n in [ncols] if ncols else range(len(entries), 0, -1):
+        legend = fig.legend(
             list(entries.values()),
             list(entries),
             loc="outside lower center",
@@ -171,18 +172,43 @@ def legend_below(
             fontsize=SMALL,
             frameon=False,
         )
-
-    if ncols:
-        return make(ncols)
-    renderer = getattr(fig.canvas, "get_renderer", lambda: None)()
-    for n in range(len(entries), 0, -1):  # as many columns as fit the width
-        legend = make(n)
-        if renderer is None or n == 1:
+        if ncols or renderer is None or n == 1:
             return legend
         if legend.get_window_extent(renderer).width <= 0.97 * fig.bbox.width:
-            return legend
+            return legend  # as many columns as fit the width
         legend.remove()
     return None
+
+
+def finish(
+    fig: Figure, axes: Sequence[Axes] | None = None, title: str | None = None
+) -> Figure:
+    """The legend under `axes` (default: all; []: none) and the title."""
+    legend_below(fig, axes)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_band(
+    ax: Axes,
+    band: pd.DataFrame,
+    by: str = "setting",
+    x: str = "episode",
+    label_order: Sequence[str] | None = None,
+    style: Callable[[str], dict[str, Any]] | None = None,
+) -> Axes:
+    """Per value of `by` of a `stats.iqm_band` table, a line (the IQM) and a
+    shaded band (its CI); `style(name)`: the line's matplotlib keywords
+    (default: the method's colour, `METHOD_COLORS`)."""
+    for name in label_order or list(dict.fromkeys(band[by])):
+        part = band[band[by] == name].sort_values(x)
+        if len(part):
+            kw = style(name) if style else {"color": METHOD_COLORS.get(name)}
+            marker = "o" if len(part) == 1 else None
+            ax.plot(part[x], part.iqm, label=str(name), marker=marker, **kw)
+            ax.fill_between(part[x], part.low, part.high, alpha=0.2, lw=0, **kw)
+    return ax
 
 
 # -- masks ----------------------------------------------------------------------
@@ -209,9 +235,8 @@ def heatmap(
     """Draw a layer (rows = output neurons, columns = inputs) on `ax`;
     returns the colorbar (or None)."""
     a = _array(values)
+    ax.set(xlabel="input", ylabel="neuron")
     ax.set_title(title, fontsize=10)
-    ax.set_xlabel("input")
-    ax.set_ylabel("neuron")
     if a.size == 0:
         no_data(ax, "no weights")
         return None
@@ -231,19 +256,13 @@ def plot_mask(ax: Axes, mask: object, *, title: str | None = None) -> None:
     """A 0/1 mask (or a momentum matrix M_ζ in [0, 1]) on `ax`, titled with
     its share of active entries."""
     a = _array(mask)
-    if a.size == 0:
-        heatmap(ax, a, title=title or "M: no weights")
-        return
-    binary = np.isin(a, (0.0, 1.0)).all()
+    binary = a.size > 0 and np.isin(a, (0.0, 1.0)).all()
+    if title is None and a.size:
+        title = f"M: {a.mean():.0%} active" if binary else f"M_ζ: mean {a.mean():.2f}"
+    title = "M: no weights" if title is None else title
+    cmap = MASK_CMAP if binary else "Greys"
     heatmap(
-        ax,
-        a,
-        title=title
-        if title is not None
-        else (f"M: {a.mean():.0%} active" if binary else f"M_ζ: mean {a.mean():.2f}"),
-        cmap=MASK_CMAP if binary else "Greys",
-        norm=colors.Normalize(0, 1),
-        colorbar=not binary,
+        ax, a, title=title, cmap=cmap, norm=colors.Normalize(0, 1), colorbar=not binary
     )
 
 
@@ -259,15 +278,12 @@ def plot_mask_anatomy(
     """The mask of one layer, in three heatmaps: the decision matrix D (log
     colour, with μ and λμ marked on its colour bar), D − λμ (red ≥ 0: kept,
     blue < 0: masked) and M = H(D − λμ); a fourth shows M_ζ when given."""
-    d = _array(D)
-    mu = float(mu)
+    d, mu = _array(D), float(mu)
     fig, axes = panel_grid(3 if momentum is None else 4, height=3.0)
     if d.size == 0:
         for ax in axes:
             heatmap(ax, d)
-        if title:
-            fig.suptitle(title)
-        return fig
+        return finish(fig, [], title)
     positive = d[d > 0]
     low = positive.min() if positive.size else 1e-12
     bar = heatmap(
@@ -294,45 +310,10 @@ def plot_mask_anatomy(
     plot_mask(axes[2], M, title=f"M = H(D − λμ)\n{_array(M).mean():.0%} active")
     if momentum is not None:
         plot_mask(axes[3], momentum, title=f"M_ζ\nmean {_array(momentum).mean():.2f}")
-    if title:
-        fig.suptitle(title)
-    return fig
+    return finish(fig, [], title)
 
 
 # -- curves ---------------------------------------------------------------------
-
-
-def _draw_curves(
-    ax: Axes,
-    df: pd.DataFrame,
-    x: str,
-    y: str,
-    hue: str | None,
-    smooth: int,
-    styles: dict | None,
-) -> None:
-    """One line per value of `hue` (a single point is a dot); "no data"
-    when `df` has no value of `y`."""
-    if len(df) and y in df:
-        groups = df.groupby(hue, sort=False) if hue else [(None, df)]
-        for key, part in groups:
-            part = part.dropna(subset=[y])
-            if not len(part):
-                continue
-            values = part[y]
-            if smooth > 1:
-                values = values.rolling(smooth, min_periods=1).mean()
-            style = dict(styles.get(key, {})) if styles else {}
-            style.setdefault("color", METHOD_COLORS.get(key))
-            if len(part) == 1:
-                style.setdefault("marker", "o")
-            name = None if key is None else label(key)
-            ax.plot(part[x], values, label=name, **style)
-    elif len(df):
-        raise ValueError(f"no column {y!r}; the columns are {list(df.columns)}")
-    if not ax.lines:
-        no_data(ax, f"no data: {label(y)}")
-    ax.grid(alpha=0.3)
 
 
 def plot_curves(
@@ -349,9 +330,9 @@ def plot_curves(
     axes: Sequence[Axes] | None = None,
 ) -> Figure:
     """One panel per column in `ys` against `x` (four: 2 × 2), one line per
-    value of `hue` (coloured by METHOD_COLORS when the values are method
-    names), one legend under the panels; a panel's title is its column's
-    plain name (`LABELS`).  An empty `df` draws "no data" panels.
+    value of `hue` (a single point: a dot; method names coloured by
+    `METHOD_COLORS`), one legend under the panels; an empty `df` draws
+    "no data" panels.
 
     Args:
         logy: the columns drawn on a log scale.
@@ -362,24 +343,33 @@ def plot_curves(
     """
     ys = [ys] if isinstance(ys, str) else list(ys)
     own = axes is None
-    if own:
-        fig, axes = panel_grid(len(ys))
-    fig = axes[0].figure
+    fig, axes = panel_grid(len(ys)) if own else (axes[0].figure, axes)
     ncols = axes[0].get_subplotspec().get_gridspec().ncols if own else len(axes)
+    groups = df.groupby(hue, sort=False) if hue and len(df) else [(None, df)]
     for i, (ax, y) in enumerate(zip(axes, ys, strict=True)):
-        _draw_curves(ax, df, x, y, hue, smooth, styles)
+        if len(df) and y not in df:
+            raise ValueError(f"no column {y!r}; the columns are {list(df.columns)}")
+        for key, part in groups if len(df) else []:
+            part = part.dropna(subset=[y])
+            values = (
+                part[y].rolling(smooth, min_periods=1).mean() if smooth > 1 else part[y]
+            )
+            style = {"color": METHOD_COLORS.get(key), **(styles or {}).get(key, {})}
+            style.setdefault("marker", "o" if len(part) == 1 else None)
+            if len(part):
+                ax.plot(
+                    part[x], values, label=None if key is None else label(key), **style
+                )
         if y in logy and ax.lines:
             ax.set_yscale("log")
-        ax.set_title((titles or {}).get(y, label(y)), fontsize=10)
-        if not own or i >= len(ys) - ncols:  # the bottom row
-            ax.set_xlabel(label(x))
+        bottom = not own or i >= len(ys) - ncols
+        name = (titles or {}).get(y, label(y))
+        dress(ax, name, label(x) if bottom else None, empty=f"no data: {label(y)}")
     if hue and own:
         legend_below(fig, axes)
     elif hue and any(ax.get_legend_handles_labels()[0] for ax in axes):
         axes[-1].legend(fontsize=SMALL)
-    if title:
-        fig.suptitle(title)
-    return fig
+    return finish(fig, [], title)
 
 
 def plot_seed_curves(
@@ -395,38 +385,22 @@ def plot_seed_curves(
 ) -> Figure:
     """Learning curves of a study: per value of `hue`, the IQM over the
     `unit`s (seeds) of each column in `ys` against `x`, with its 95 %
-    bootstrap band (`gmrl_lite.stats.iqm_band`; `bin`: x in bins of this
-    width); NaN values are left out, so tables of different rows (training
-    curves and evaluations) can be stacked into one `df`."""
-    from gmrl_lite.stats import iqm_band
-
+    bootstrap band (`stats.iqm_band`; `bin`: x in bins of this width); NaN
+    values are left out, so tables of different rows (training curves and
+    evaluations) can be stacked into one `df`."""
     ys = [ys] if isinstance(ys, str) else list(ys)
     fig, axes = panel_grid(len(ys), height=3.0)
     seeds = 0
     for ax, y in zip(axes, ys, strict=True):
         if len(df) and y in df:
-            band = iqm_band(df, x, y, by=hue, unit=unit, bin=bin)
             names = order or list(dict.fromkeys(df[hue].dropna()))
-            for name in names:
-                part = band[band[hue] == name].sort_values(x)
-                if not len(part):
-                    continue
-                color = METHOD_COLORS.get(name)
-                marker = "o" if len(part) == 1 else None
-                ax.plot(part[x], part.iqm, label=name, color=color, marker=marker)
-                ax.fill_between(
-                    part[x], part.low, part.high, color=color, alpha=0.2, lw=0
-                )
-                seeds = max(seeds, int(part.n.max()))
-        if not ax.lines:
-            no_data(ax, f"no data: {label(y)}")
-        ax.set_title(label(y), fontsize=10)
-        ax.set_xlabel(label(x))
-        ax.grid(alpha=0.3)
-    legend_below(fig, axes)
+            band = iqm_band(df, x, y, by=hue, unit=unit, bin=bin)
+            band = band[band[hue].isin(names)]
+            plot_band(ax, band, hue, x, names)
+            seeds = max(seeds, int(band.n.max()) if len(band) else 0)
+        dress(ax, label(y), label(x), empty=f"no data: {label(y)}")
     caption = f"IQM over {seeds} {unit}s, 95 % bootstrap band" if seeds else ""
-    fig.suptitle("\n".join(t for t in (title, caption) if t) or None)
-    return fig
+    return finish(fig, axes, "\n".join(t for t in (title, caption) if t))
 
 
 def plot_mask_with_curves(
@@ -443,10 +417,7 @@ def plot_mask_with_curves(
     fig, axes = panel_grid(1 + len(ys), height=3.0)
     plot_mask(axes[0], mask)
     plot_curves(df, x, ys, hue, logy=logy, axes=axes[1:])
-    legend_below(fig, axes[1:])
-    if title:
-        fig.suptitle(title)
-    return fig
+    return finish(fig, axes[1:], title)
 
 
 def plot_robot_cell_training(
@@ -458,64 +429,42 @@ def plot_robot_cell_training(
     title: str | None = None,
 ) -> Figure:
     """Three panels over training episodes of one robot-cell run: the share
-    of successful episodes, the task time of the successful ones against the
-    optimum (and `reference` task times such as the rule-based controller's),
-    and the reward per episode; rolling means over `window` episodes.  A run
-    without training episodes draws "no data" panels."""
+    of successful (and locked) episodes, the task time of the successful
+    ones against the optimum (and `reference` task times such as the
+    rule-based controller's), and the reward per episode; rolling means over
+    `window` episodes."""
     ep = pd.DataFrame(episodes)
     ep = ep[ep.phase == "train"] if "phase" in ep else ep
-    roll = max(1, min(window, len(ep)))
+    ok = ep[ep.success] if len(ep) else ep
     fig, axes = panel_grid(3, height=3.0, sharex=True)
-    x = ep.episode.to_numpy() if len(ep) else np.array([])
-    marker = "o" if len(ep) == 1 else None
+
+    def roll(part: pd.DataFrame, column: str) -> pd.Series:
+        values = part[column].astype(float)
+        return values.rolling(max(1, min(window, len(part))), min_periods=1)
+
+    for column in ("success", "locked") if len(ep) else ():
+        axes[0].plot(ep.episode, roll(ep, column).mean(), label=column)
+    if len(ok):
+        median = roll(ok, "steps").median()
+        axes[1].plot(ok.episode, median, label="A2C (successful episodes)")
     if len(ep):
-        for column in ("success", "locked"):
-            share = ep[column].astype(float).rolling(roll, min_periods=1).mean()
-            axes[0].plot(x, share, label=column, marker=marker)
-        ok = ep[ep.success]
-        if len(ok):
-            axes[1].plot(
-                ok.episode,
-                ok.steps.rolling(max(1, min(roll, len(ok))), min_periods=1).median(),
-                label="A2C (successful episodes)",
-                marker="o" if len(ok) == 1 else None,
-            )
-        reward = ep.reward_scara.rolling(roll, min_periods=1).mean()
-        axes[2].plot(x, reward, label="_reward", marker=marker)
+        axes[2].plot(ep.episode, roll(ep, "reward_scara").mean(), label="_reward")
+    for line in (line for ax in axes for line in ax.lines):
+        if len(line.get_xdata()) == 1:
+            line.set_marker("o")  # a single point: a dot
+    empty = "no successful episode yet" if len(ep) else "no training episode yet"
+    whats = ("share of episodes", "task time (steps)", "reward per episode")
+    for ax, what in zip(axes, whats, strict=True):
+        dress(ax, what, "training episode", empty=empty)
+    axes[0].set_ylim(-0.02, 1.02)
     axes[1].axhline(optimum, color="k", ls="--", label=f"optimum {optimum}")
     for name, value in (reference or {}).items():
         axes[1].axhline(value, color="grey", ls=":", label=f"{name} {value:g}")
-    axes[0].set_ylim(-0.02, 1.02)
-    for ax, what in zip(
-        axes,
-        ("share of episodes", "task time (steps)", "reward per episode"),
-        strict=True,
-    ):
-        ax.set_title(what, fontsize=10)
-        ax.set_xlabel("training episode")
-        ax.grid(alpha=0.3)
-    if not len(ep):
-        for ax in axes:
-            no_data(ax, "no training episode yet")
-    elif not ep.success.any():
-        no_data(axes[1], "no successful episode yet")
-    legend_below(fig, axes)
-    if title:
-        fig.suptitle(title)
-    return fig
+    return finish(fig, axes, title)
 
 
-LIVE_PANELS = {
-    p: LABELS[p]
-    for p in (
-        "success",
-        "update_abs_sum",
-        "update_std",
-        "lam",
-        "active_mask",
-        "mean_momentum",
-    )
-}
+_LIVE = "success update_abs_sum update_std lam active_mask mean_momentum"
+LIVE_PANELS = {p: LABELS[p] for p in _LIVE.split()}
 """The panels `plot_live_runs` can draw, with their titles (the SCARA's
 network; layer measurements are means over its layers)."""
 
@@ -531,32 +480,26 @@ def schedule_points(result: object) -> list[int]:
 
 def _live_curve(result: object, panel: str, window: int) -> pd.DataFrame:
     """One run's curve of a live panel: columns x (training episode), y."""
-    empty = pd.DataFrame({"x": [], "y": []})
-    ep = result.episodes  # type: ignore[attr-defined]
+    ep, up, la = result.episodes, result.updates, result.layers  # type: ignore[attr-defined]
     ep = ep[ep.phase == "train"] if len(ep) else ep
-    up = result.updates  # type: ignore[attr-defined]
     up = up[up.robot == "scara"] if len(up) else up
-    if panel in ("success", "lam") and not len(ep):
-        return empty
-    if panel == "success":
+    if panel == "success" and len(ep):
         y = ep.success.astype(float).rolling(
             max(1, min(window, len(ep))), min_periods=1
         )
         return pd.DataFrame({"x": ep.episode, "y": y.mean()})
-    if panel == "lam":
+    if panel == "lam" and len(ep):
         return pd.DataFrame({"x": ep.episode, "y": ep.lam_scara})
-    if panel in ("update_abs_sum", "update_std") and not len(up):
-        return empty
-    if panel == "update_abs_sum":
+    if panel == "update_abs_sum" and len(up):
         return pd.DataFrame({"x": up.episode, "y": up.update_abs_sum})
-    if panel == "update_std":
-        y = up.update_abs_sum.rolling(max(2, min(window, len(up))), min_periods=2).std()
-        return pd.DataFrame({"x": up.episode, "y": y})
-    la = result.layers  # type: ignore[attr-defined]
-    if result.config.method == "wogm" or not len(la):  # type: ignore[attr-defined]
-        return empty  # WOGM has no mask
-    la = la[la.robot == "scara"].groupby("episode")[panel].mean()
-    return pd.DataFrame({"x": la.index, "y": la.to_numpy()})
+    if panel == "update_std" and len(up):
+        y = up.update_abs_sum.rolling(max(2, min(window, len(up))), min_periods=2)
+        return pd.DataFrame({"x": up.episode, "y": y.std()})
+    if panel in ("active_mask", "mean_momentum") and len(la):
+        if result.config.method != "wogm":  # type: ignore[attr-defined]
+            la = la[la.robot == "scara"].groupby("episode")[panel].mean()
+            return pd.DataFrame({"x": la.index, "y": la.to_numpy()})
+    return pd.DataFrame({"x": [], "y": []})  # no data yet (WOGM: no mask)
 
 
 def plot_live_runs(
@@ -571,10 +514,7 @@ def plot_live_runs(
     `{label: RunResult or a list of them}`: a list (several seeds) is drawn
     as the IQM over its seeds with a 95 % bootstrap band, per bin of about a
     60th of the run.  `points`: dotted lines at a single run's schedule
-    points (where F-/U-WGM recompute the mask).  A panel without data (a
-    run too short to measure) says so."""
-    from gmrl_lite.stats import iqm_band
-
+    points (where F-/U-WGM recompute the mask)."""
     unknown = [p for p in panels if p not in LIVE_PANELS]
     if unknown:
         raise ValueError(
@@ -588,47 +528,39 @@ def plot_live_runs(
         # the method's colour, unless a method runs twice: then one per label
         distinct = len(set(methods)) == len(methods)
         color = METHOD_COLORS.get(methods[i]) if distinct else f"C{i}"
-        episodes = runs[0].config.episodes  # type: ignore[attr-defined]
+        n = len(runs)
+        shown = name if n == 1 else f"{name} (IQM of {n})"
         for ax, panel in zip(axes, panels, strict=True):
             curves = [
                 _live_curve(r, panel, window).assign(seed=k) for k, r in enumerate(runs)
             ]
-            df = pd.concat(curves).dropna().assign(label=name)
-            if not len(df):
-                continue
-            marker = "o" if df.x.nunique() == 1 else None
-            if len(runs) == 1:
+            df = pd.concat(curves).dropna().assign(label=shown)
+            if n > 1 and len(df):
+                width = max(1, runs[0].config.episodes // 60)  # type: ignore[attr-defined]
+                band = iqm_band(df, "x", "y", by="label", bin=width)
+                plot_band(ax, band, "label", "x", style=lambda _, c=color: {"color": c})
+            elif len(df):
+                marker = "o" if df.x.nunique() == 1 else None
                 lw = 0.6 if panel == "update_abs_sum" else 1.5
                 ax.plot(df.x, df.y, label=name, color=color, lw=lw, marker=marker)
-            else:
-                band = iqm_band(df, "x", "y", by="label", bin=max(1, episodes // 60))
-                ax.plot(
-                    band.x,
-                    band.iqm,
-                    label=f"{name} (IQM of {len(runs)})",
-                    color=color,
-                    marker=marker,
-                )
-                ax.fill_between(
-                    band.x, band.low, band.high, color=color, alpha=0.2, lw=0
-                )
-            if points and len(runs) == 1 and panel in ("update_abs_sum", "lam"):
-                for p in schedule_points(runs[0]):
+                for p in (
+                    schedule_points(runs[0])
+                    if points and panel in ("update_abs_sum", "lam")
+                    else ()
+                ):
                     ax.axvline(p, color=color, ls=":", lw=0.8)
     for ax, panel in zip(axes, panels, strict=True):
-        ax.set_xlabel("training episode")
-        ax.set_title(LIVE_PANELS[panel], fontsize=10)
-        ax.grid(alpha=0.3)
-        if not ax.lines:  # e.g. a run too short for any layer measurement
-            no_data(ax, "no data: the run is too short")
-        elif panel == "update_abs_sum":
+        dress(
+            ax,
+            LIVE_PANELS[panel],
+            "training episode",
+            empty="no data: the run is too short",
+        )
+        if panel == "update_abs_sum" and ax.lines:
             ax.set_yscale("log")
         if panel == "success":
             ax.set_ylim(-0.02, 1.02)
-    legend_below(fig, axes)
-    if title:
-        fig.suptitle(title)
-    return fig
+    return finish(fig, axes, title)
 
 
 # -- studies --------------------------------------------------------------------
@@ -637,10 +569,6 @@ def plot_live_runs(
 def short_env(env_id: str) -> str:
     """'ALE/Gopher-v5' → 'Gopher', 'HalfCheetah-v5' → 'HalfCheetah'."""
     return str(env_id).split("/")[-1].split("-v")[0]
-
-
-def _percent(v: float) -> str:
-    return f"{v:+.1f} %" if abs(v) >= 1 else f"{v:+.2f} %"
 
 
 def plot_percent_change(
@@ -658,23 +586,20 @@ def plot_percent_change(
     reads; an env without a value shows its `notes` text (default "no
     data").  Axes sharing y across panels keep the envs in line."""
     envs = list(changes if envs is None else envs)
-    notes = notes or {}
     if not envs:
         no_data(ax)
         ax.set_title(title, fontsize=10)
         return ax
-    y = np.arange(len(envs))
+    values = [[changes.get(e, {}).get(m, np.nan) for e in envs] for m in methods]
+    values = np.array(values, dtype=float)
     height = 0.8 / len(methods)
-    found = []
     for k, method in enumerate(methods):
-        values = np.array([changes.get(e, {}).get(method, np.nan) for e in envs])
-        at = y - 0.4 + height * (k + 0.5)
-        ax.barh(at, values, height, color=METHOD_COLORS.get(method), label=method)
-        for where, v in zip(at, values, strict=True):
+        at = np.arange(len(envs)) - 0.4 + height * (k + 0.5)
+        ax.barh(at, values[k], height, color=METHOD_COLORS.get(method), label=method)
+        for where, v in zip(at, values[k], strict=True):
             if np.isfinite(v):
-                found.append(v)
                 ax.annotate(
-                    _percent(v),
+                    f"{v:+.1f} %" if abs(v) >= 1 else f"{v:+.2f} %",
                     (v, where),
                     xytext=(3 if v >= 0 else -3, 0),
                     textcoords="offset points",
@@ -682,34 +607,22 @@ def plot_percent_change(
                     va="center",
                     fontsize=SMALL,
                 )
+    found = values[np.isfinite(values)]
     low, high = min([0.0, *found]), max([0.0, *found])
-    span = max(high - low, 1.0)
-    margin = 0.8 * span  # room for the values written at the bars' ends
+    span = max(high - low, 1.0)  # 0.8 span: room for the values at the bars' ends
     ax.set_xlim(
-        low - (margin if low < 0 else 0.05 * span),
-        high + (margin if high > 0 else 0.05 * span),
+        low - (0.8 if low < 0 else 0.05) * span,
+        high + (0.8 if high > 0 else 0.05) * span,
     )
     row = blended_transform_factory(ax.transAxes, ax.transData)
+    centre = {"ha": "center", "va": "center", "color": "0.35", "fontsize": SMALL}
     for i, env in enumerate(envs):
-        if not any(np.isfinite(changes.get(env, {}).get(m, np.nan)) for m in methods):
-            text = notes.get(env, "no data")
-            ax.text(
-                0.5,
-                i,
-                text,
-                transform=row,
-                ha="center",
-                va="center",
-                color="0.35",
-                fontsize=SMALL,
-            )
+        if not np.isfinite(values[:, i]).any():
+            ax.text(0.5, i, (notes or {}).get(env, "no data"), transform=row, **centre)
     ax.axvline(0, color="black", lw=0.8)
-    ax.set_yticks(y, [short_env(e) for e in envs])
+    ax.set_yticks(range(len(envs)), [short_env(e) for e in envs])
     ax.set_ylim(len(envs) - 0.5, -0.5)  # the first env on top
-    ax.set_xlabel("% change over WOGM")
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3, axis="x")
-    return ax
+    return dress(ax, title, "% change over WOGM", empty=None, grid="x")
 
 
 def percent_change_notes(
@@ -717,20 +630,18 @@ def percent_change_notes(
 ) -> dict[str, str]:
     """Why an env of a study's `rows` has no % change over WOGM: not run,
     no score, or WOGM's mean is 0 (a percentage of 0 means nothing)."""
+    d = pd.DataFrame(list(rows), columns=["env_id", "method", metric])
+    d[metric] = d[metric].astype(float).replace([np.inf, -np.inf], np.nan)
     notes = {}
-    for env in dict.fromkeys(r["env_id"] for r in rows):
-        scores = [r.get(metric) for r in rows if r["env_id"] == env]
-        base = [
-            r.get(metric) for r in rows if r["env_id"] == env and r["method"] == "wogm"
-        ]
-        base = [b for b in base if b is not None and np.isfinite(b)]
-        finite = [v for v in scores if v is not None and np.isfinite(v)]
-        if not finite:
+    for env, part in d.groupby("env_id", sort=False):
+        score = part[metric].dropna()
+        base = part.loc[part.method == "wogm", metric].dropna()
+        if not len(score):
             notes[env] = "no score recorded"
-        elif not base:
+        elif not len(base):
             notes[env] = "no WOGM score"
-        elif np.mean(base) == 0:
-            same = all(v == 0 for v in finite)
+        elif base.mean() == 0:
+            same = (score == 0).all()
             notes[env] = "every method scored 0" if same else "WOGM scored 0"
     return notes
 
@@ -747,20 +658,16 @@ def iqm_table(
     metric, "IQM [low, high]", named by `LABELS`: narrow enough to fit."""
     t = pd.DataFrame(table)
     index = [index] if isinstance(index, str) else list(index)
-    out = pd.DataFrame(
-        index=pd.MultiIndex.from_frame(t[index])
-        if len(index) > 1
-        else pd.Index(t[index[0]], name=label(index[0]))
-    )
+    keys = t.set_index(index).index
+    out = pd.DataFrame(index=keys.rename(label(index[0])) if len(index) == 1 else keys)
     if "n" in t:
         out["seeds"] = t["n"].to_numpy()
     for m in metrics:
-        cells = []
-        for r in t.to_dict("records"):
-            mid, lo, hi = (r.get(f"{m}_{k}") for k in ("iqm", "ci_low", "ci_high"))
-            ok = all(v is not None and np.isfinite(v) for v in (mid, lo, hi))
-            cells.append(
-                f"{mid:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]" if ok else "–"
-            )
-        out[f"{label(m)}, IQM [95 % CI]"] = cells
+        cols = [f"{m}_{k}" for k in ("iqm", "ci_low", "ci_high")]
+        out[f"{label(m)}, IQM [95 % CI]"] = [
+            f"{a:.{digits}f} [{b:.{digits}f}, {c:.{digits}f}]"
+            if np.isfinite([a, b, c]).all()
+            else "–"
+            for a, b, c in t.reindex(columns=cols).to_numpy(float)
+        ]
     return out
