@@ -1,11 +1,9 @@
-"""Matplotlib figures the notebooks share; each function returns its Figure
-(it does not show it), matplotlib only.
+"""Matplotlib figures the notebooks share, each returned (not shown).
 
-A figure is drawn for JupyterLab's output area (about 900 px at the inline
-backend's 100 px per inch): `WIDTH` inches wide, text of at least
-`MIN_FONT` points, constrained layout (nothing clipped), one legend under
-the panels, columns named by `LABELS` (λ, not ``lam``); a panel without
-data says so instead of raising.
+Drawn for JupyterLab's output area (~900 px at 100 px per inch): `WIDTH`
+inches wide, text of at least `MIN_FONT` points, constrained layout, one
+legend under the panels, columns named by `LABELS` (λ, not ``lam``); a
+panel without data says so instead of raising.
 """
 
 from __future__ import annotations
@@ -27,8 +25,7 @@ from matplotlib.transforms import blended_transform_factory
 from gmrl_lite.stats import iqm_band
 
 WIDTH = 8.8
-"""Figure width in inches: with the inline backend's 0.1 in of padding a
-side, 900 px at 100 dpi, the width of JupyterLab's output area."""
+"""Figure width in inches: 900 px at 100 dpi with 0.1 in of padding a side."""
 DPI = 100
 """The inline backend's pixels per inch."""
 MIN_FONT = 9.0
@@ -150,9 +147,7 @@ def dress(
     return ax
 
 
-def legend_below(
-    fig: Figure, axes: Sequence[Axes] | None = None, *, ncols: int | None = None
-) -> Legend | None:
+def legend_below(fig: Figure, axes: Sequence[Axes] | None = None) -> Legend | None:
     """One legend under the panels, each label once, in as many columns as
     fit the figure's width (needs constrained layout)."""
     entries: dict[str, Any] = {}
@@ -163,16 +158,10 @@ def legend_below(
         if ax.get_legend():
             ax.get_legend().remove()
     renderer = getattr(fig.canvas, "get_renderer", lambda: None)()
-    for n in [ncols] if ncols else range(len(entries), 0, -1):
-        legend = fig.legend(
-            list(entries.values()),
-            list(entries),
-            loc="outside lower center",
-            ncols=n,
-            fontsize=SMALL,
-            frameon=False,
-        )
-        if ncols or renderer is None or n == 1:
+    kw = {"loc": "outside lower center", "fontsize": SMALL, "frameon": False}
+    for n in range(len(entries), 0, -1):
+        legend = fig.legend(list(entries.values()), list(entries), ncols=n, **kw)
+        if renderer is None or n == 1:
             return legend
         if legend.get_window_extent(renderer).width <= 0.97 * fig.bbox.width:
             return legend  # as many columns as fit the width
@@ -229,11 +218,10 @@ def heatmap(
     title: str = "",
     cmap: str | colors.Colormap = "viridis",
     norm: colors.Normalize | None = None,
-    colorbar: bool = True,
-    label: str = "",
+    label: str | None = "",
 ):
-    """Draw a layer (rows = output neurons, columns = inputs) on `ax`;
-    returns the colorbar (or None)."""
+    """Draw a layer (rows = output neurons, columns = inputs) on `ax`, with a
+    colour bar named `label` (None: no bar); returns the bar (or None)."""
     a = _array(values)
     ax.set(xlabel="input", ylabel="neuron")
     ax.set_title(title, fontsize=10)
@@ -244,7 +232,7 @@ def heatmap(
     for axis in (ax.xaxis, ax.yaxis):
         axis.set_major_locator(MaxNLocator(nbins=5, integer=True))
     ax.tick_params(labelsize=SMALL)
-    if not colorbar:
+    if label is None:
         return None
     bar = ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.04)
     bar.set_label(label, fontsize=SMALL)
@@ -259,11 +247,8 @@ def plot_mask(ax: Axes, mask: object, *, title: str | None = None) -> None:
     binary = a.size > 0 and np.isin(a, (0.0, 1.0)).all()
     if title is None and a.size:
         title = f"M: {a.mean():.0%} active" if binary else f"M_ζ: mean {a.mean():.2f}"
-    title = "M: no weights" if title is None else title
-    cmap = MASK_CMAP if binary else "Greys"
-    heatmap(
-        ax, a, title=title, cmap=cmap, norm=colors.Normalize(0, 1), colorbar=not binary
-    )
+    style = {"cmap": MASK_CMAP, "label": None} if binary else {"cmap": "Greys"}
+    heatmap(ax, a, title=title or "M: no weights", norm=colors.Normalize(0, 1), **style)
 
 
 def plot_mask_anatomy(
@@ -325,7 +310,9 @@ def plot_curves(
     logy: Sequence[str] = (),
     smooth: int = 1,
     titles: dict[str, str] | None = None,
-    styles: dict | None = None,
+    unit: str | None = None,
+    bin: float | None = None,
+    order: Sequence[str] | None = None,
     title: str | None = None,
     axes: Sequence[Axes] | None = None,
 ) -> Figure:
@@ -338,28 +325,36 @@ def plot_curves(
         logy: the columns drawn on a log scale.
         smooth: window of a rolling mean (1: none).
         titles: a panel title per column (default: `label(column)`).
-        styles: matplotlib keyword arguments per hue value, e.g. {"wogm": {"ls": "--"}}.
+        unit: a study's curves: per value of `hue`, the IQM over the `unit`s
+            (seeds) and its 95 % bootstrap band (`stats.iqm_band`; `bin`: x in
+            bins of this width; NaN left out, so training and evaluation rows
+            can be stacked into one `df`).
+        order: the values of `hue` to draw, in this order (default: all).
         axes: draw into these axes instead of a new figure (legend in the last).
     """
     ys = [ys] if isinstance(ys, str) else list(ys)
     own = axes is None
     fig, axes = panel_grid(len(ys)) if own else (axes[0].figure, axes)
     ncols = axes[0].get_subplotspec().get_gridspec().ncols if own else len(axes)
-    groups = df.groupby(hue, sort=False) if hue and len(df) else [(None, df)]
+    names = list(order or dict.fromkeys(df[hue].dropna())) if hue and len(df) else []
+    seeds = 0
     for i, (ax, y) in enumerate(zip(axes, ys, strict=True)):
         if len(df) and y not in df:
             raise ValueError(f"no column {y!r}; the columns are {list(df.columns)}")
-        for key, part in groups if len(df) else []:
-            part = part.dropna(subset=[y])
-            values = (
-                part[y].rolling(smooth, min_periods=1).mean() if smooth > 1 else part[y]
-            )
-            style = {"color": METHOD_COLORS.get(key), **(styles or {}).get(key, {})}
-            style.setdefault("marker", "o" if len(part) == 1 else None)
+        if unit and len(df):
+            band = iqm_band(df, x, y, by=hue, unit=unit, bin=bin)
+            band = band[band[hue].isin(names)]
+            plot_band(ax, band, hue, x, names)
+            seeds = max(seeds, int(band.n.max()) if len(band) else 0)
+        for key in [] if unit or not len(df) else names if hue else [None]:
+            part = (df[df[hue] == key] if hue else df).dropna(subset=[y])
+            v = part[y].rolling(smooth, min_periods=1).mean() if smooth > 1 else part[y]
+            kw = {
+                "color": METHOD_COLORS.get(key),
+                "marker": "o" if len(v) == 1 else None,
+            }
             if len(part):
-                ax.plot(
-                    part[x], values, label=None if key is None else label(key), **style
-                )
+                ax.plot(part[x], v, label=None if key is None else label(key), **kw)
         if y in logy and ax.lines:
             ax.set_yscale("log")
         bottom = not own or i >= len(ys) - ncols
@@ -369,54 +364,19 @@ def plot_curves(
         legend_below(fig, axes)
     elif hue and any(ax.get_legend_handles_labels()[0] for ax in axes):
         axes[-1].legend(fontsize=SMALL)
-    return finish(fig, [], title)
-
-
-def plot_seed_curves(
-    df: pd.DataFrame,
-    x: str,
-    ys: str | Sequence[str],
-    hue: str = "method",
-    *,
-    unit: str = "seed",
-    bin: float | None = None,
-    title: str | None = None,
-    order: Sequence[str] | None = None,
-) -> Figure:
-    """Learning curves of a study: per value of `hue`, the IQM over the
-    `unit`s (seeds) of each column in `ys` against `x`, with its 95 %
-    bootstrap band (`stats.iqm_band`; `bin`: x in bins of this width); NaN
-    values are left out, so tables of different rows (training curves and
-    evaluations) can be stacked into one `df`."""
-    ys = [ys] if isinstance(ys, str) else list(ys)
-    fig, axes = panel_grid(len(ys), height=3.0)
-    seeds = 0
-    for ax, y in zip(axes, ys, strict=True):
-        if len(df) and y in df:
-            names = order or list(dict.fromkeys(df[hue].dropna()))
-            band = iqm_band(df, x, y, by=hue, unit=unit, bin=bin)
-            band = band[band[hue].isin(names)]
-            plot_band(ax, band, hue, x, names)
-            seeds = max(seeds, int(band.n.max()) if len(band) else 0)
-        dress(ax, label(y), label(x), empty=f"no data: {label(y)}")
     caption = f"IQM over {seeds} {unit}s, 95 % bootstrap band" if seeds else ""
-    return finish(fig, axes, "\n".join(t for t in (title, caption) if t))
+    return finish(fig, [], "\n".join(t for t in (title, caption) if t))
 
 
 def plot_mask_with_curves(
-    mask: object,
-    df: pd.DataFrame,
-    *,
-    x: str = "step",
-    ys: Sequence[str] = ("test_loss", "mean_momentum"),
-    hue: str | None = "method",
-    logy: Sequence[str] = ("test_loss",),
-    title: str | None = None,
+    mask: object, df: pd.DataFrame, *, title: str | None = None
 ) -> Figure:
-    """A layer's mask beside a short training curve: what a λ/ζ widget draws."""
-    fig, axes = panel_grid(1 + len(ys), height=3.0)
+    """A layer's mask beside a short training curve (test loss and the mean
+    of M_ζ over optimizer steps, per method): what a λ/ζ widget draws."""
+    fig, axes = panel_grid(3, height=3.0)
     plot_mask(axes[0], mask)
-    plot_curves(df, x, ys, hue, logy=logy, axes=axes[1:])
+    ys = ["test_loss", "mean_momentum"]
+    plot_curves(df, "step", ys, logy=["test_loss"], axes=axes[1:])
     return finish(fig, axes[1:], title)
 
 
@@ -437,18 +397,17 @@ def plot_robot_cell_training(
     ep = ep[ep.phase == "train"] if "phase" in ep else ep
     ok = ep[ep.success] if len(ep) else ep
     fig, axes = panel_grid(3, height=3.0, sharex=True)
-
-    def roll(part: pd.DataFrame, column: str) -> pd.Series:
-        values = part[column].astype(float)
-        return values.rolling(max(1, min(window, len(part))), min_periods=1)
-
+    roll = {"window": max(1, window), "min_periods": 1}
     for column in ("success", "locked") if len(ep) else ():
-        axes[0].plot(ep.episode, roll(ep, column).mean(), label=column)
+        share = ep[column].astype(float).rolling(**roll).mean()
+        axes[0].plot(ep.episode, share, label=column)
     if len(ok):
-        median = roll(ok, "steps").median()
+        median = ok.steps.rolling(**roll).median()
         axes[1].plot(ok.episode, median, label="A2C (successful episodes)")
     if len(ep):
-        axes[2].plot(ep.episode, roll(ep, "reward_scara").mean(), label="_reward")
+        axes[2].plot(
+            ep.episode, ep.reward_scara.rolling(**roll).mean(), label="_reward"
+        )
     for line in (line for ax in axes for line in ax.lines):
         if len(line.get_xdata()) == 1:
             line.set_marker("o")  # a single point: a dot
@@ -465,8 +424,7 @@ def plot_robot_cell_training(
 
 _LIVE = "success update_abs_sum update_std lam active_mask mean_momentum"
 LIVE_PANELS = {p: LABELS[p] for p in _LIVE.split()}
-"""The panels `plot_live_runs` can draw, with their titles (the SCARA's
-network; layer measurements are means over its layers)."""
+"""The panels `plot_live_runs` can draw (the SCARA's network), with titles."""
 
 
 def schedule_points(result: object) -> list[int]:
@@ -484,17 +442,15 @@ def _live_curve(result: object, panel: str, window: int) -> pd.DataFrame:
     ep = ep[ep.phase == "train"] if len(ep) else ep
     up = up[up.robot == "scara"] if len(up) else up
     if panel == "success" and len(ep):
-        y = ep.success.astype(float).rolling(
-            max(1, min(window, len(ep))), min_periods=1
-        )
-        return pd.DataFrame({"x": ep.episode, "y": y.mean()})
+        y = ep.success.astype(float).rolling(max(1, window), min_periods=1).mean()
+        return pd.DataFrame({"x": ep.episode, "y": y})
     if panel == "lam" and len(ep):
         return pd.DataFrame({"x": ep.episode, "y": ep.lam_scara})
     if panel == "update_abs_sum" and len(up):
         return pd.DataFrame({"x": up.episode, "y": up.update_abs_sum})
     if panel == "update_std" and len(up):
-        y = up.update_abs_sum.rolling(max(2, min(window, len(up))), min_periods=2)
-        return pd.DataFrame({"x": up.episode, "y": y.std()})
+        y = up.update_abs_sum.rolling(max(2, window), min_periods=2).std()
+        return pd.DataFrame({"x": up.episode, "y": y})
     if panel in ("active_mask", "mean_momentum") and len(la):
         if result.config.method != "wogm":  # type: ignore[attr-defined]
             la = la[la.robot == "scara"].groupby("episode")[panel].mean()
@@ -517,16 +473,13 @@ def plot_live_runs(
     points (where F-/U-WGM recompute the mask)."""
     unknown = [p for p in panels if p not in LIVE_PANELS]
     if unknown:
-        raise ValueError(
-            f"unknown panel {unknown[0]!r}; panels are {list(LIVE_PANELS)}"
-        )
+        raise ValueError(f"unknown panel {unknown[0]!r}; panels: {list(LIVE_PANELS)}")
     fig, axes = panel_grid(len(panels), height=3.0)
     groups = {k: v if isinstance(v, list | tuple) else [v] for k, v in results.items()}
     groups = {k: v for k, v in groups.items() if len(v)}
     methods = [runs[0].config.method for runs in groups.values()]  # type: ignore[attr-defined]
+    distinct = len(set(methods)) == len(methods)  # else: one colour per label
     for i, (name, runs) in enumerate(groups.items()):
-        # the method's colour, unless a method runs twice: then one per label
-        distinct = len(set(methods)) == len(methods)
         color = METHOD_COLORS.get(methods[i]) if distinct else f"C{i}"
         n = len(runs)
         shown = name if n == 1 else f"{name} (IQM of {n})"
@@ -543,19 +496,12 @@ def plot_live_runs(
                 marker = "o" if df.x.nunique() == 1 else None
                 lw = 0.6 if panel == "update_abs_sum" else 1.5
                 ax.plot(df.x, df.y, label=name, color=color, lw=lw, marker=marker)
-                for p in (
-                    schedule_points(runs[0])
-                    if points and panel in ("update_abs_sum", "lam")
-                    else ()
-                ):
+                fired = points and panel in ("update_abs_sum", "lam")
+                for p in schedule_points(runs[0]) if fired else []:
                     ax.axvline(p, color=color, ls=":", lw=0.8)
     for ax, panel in zip(axes, panels, strict=True):
-        dress(
-            ax,
-            LIVE_PANELS[panel],
-            "training episode",
-            empty="no data: the run is too short",
-        )
+        too_short = "no data: the run is too short"
+        dress(ax, LIVE_PANELS[panel], "training episode", empty=too_short)
         if panel == "update_abs_sum" and ax.lines:
             ax.set_yscale("log")
         if panel == "success":
@@ -564,11 +510,6 @@ def plot_live_runs(
 
 
 # -- studies --------------------------------------------------------------------
-
-
-def short_env(env_id: str) -> str:
-    """'ALE/Gopher-v5' → 'Gopher', 'HalfCheetah-v5' → 'HalfCheetah'."""
-    return str(env_id).split("/")[-1].split("-v")[0]
 
 
 def plot_percent_change(
@@ -593,20 +534,18 @@ def plot_percent_change(
     values = [[changes.get(e, {}).get(m, np.nan) for e in envs] for m in methods]
     values = np.array(values, dtype=float)
     height = 0.8 / len(methods)
+    at_end = {"textcoords": "offset points", "va": "center", "fontsize": SMALL}
     for k, method in enumerate(methods):
         at = np.arange(len(envs)) - 0.4 + height * (k + 0.5)
         ax.barh(at, values[k], height, color=METHOD_COLORS.get(method), label=method)
         for where, v in zip(at, values[k], strict=True):
             if np.isfinite(v):
-                ax.annotate(
-                    f"{v:+.1f} %" if abs(v) >= 1 else f"{v:+.2f} %",
-                    (v, where),
-                    xytext=(3 if v >= 0 else -3, 0),
-                    textcoords="offset points",
-                    ha="left" if v >= 0 else "right",
-                    va="center",
-                    fontsize=SMALL,
-                )
+                text = f"{v:+.1f} %" if abs(v) >= 1 else f"{v:+.2f} %"
+                side = {
+                    "ha": "left" if v >= 0 else "right",
+                    "xytext": (3 if v >= 0 else -3, 0),
+                }
+                ax.annotate(text, (v, where), **side, **at_end)
     found = values[np.isfinite(values)]
     low, high = min([0.0, *found]), max([0.0, *found])
     span = max(high - low, 1.0)  # 0.8 span: room for the values at the bars' ends
@@ -620,7 +559,8 @@ def plot_percent_change(
         if not np.isfinite(values[:, i]).any():
             ax.text(0.5, i, (notes or {}).get(env, "no data"), transform=row, **centre)
     ax.axvline(0, color="black", lw=0.8)
-    ax.set_yticks(range(len(envs)), [short_env(e) for e in envs])
+    short = [str(e).split("/")[-1].split("-v")[0] for e in envs]  # ALE/Gopher-v5
+    ax.set_yticks(range(len(envs)), short)
     ax.set_ylim(len(envs) - 0.5, -0.5)  # the first env on top
     return dress(ax, title, "% change over WOGM", empty=None, grid="x")
 

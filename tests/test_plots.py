@@ -181,18 +181,18 @@ def test_plot_curves_into_given_axes_keeps_its_legend_there():
 
 
 @pytest.mark.parametrize("rows", [0, 1])
-def test_plot_seed_curves_with_no_or_one_point(rows):
+def test_plot_curves_over_seeds_with_no_or_one_point(rows):
     df = pd.DataFrame(
         {"method": ["wogm"] * rows, "seed": [0] * rows, "global_step": [256] * rows}
     ).assign(avg_return=[20.0] * rows)
-    fig = readable(plots.plot_seed_curves(df, "global_step", ["avg_return"]))
+    fig = readable(plots.plot_curves(df, "global_step", ["avg_return"], unit="seed"))
     if rows:
         assert fig.axes[0].lines and "IQM over 1 seeds" in fig.get_suptitle()
     else:
         assert says_no_data(fig)
 
 
-def test_plot_seed_curves_draws_the_iqm_over_seeds_with_a_band():
+def test_plot_curves_draws_the_iqm_over_seeds_with_a_band():
     df = pd.DataFrame(
         [
             {"method": m, "seed": s, "global_step": x, "eval_return": x * (s + 1)}
@@ -201,7 +201,7 @@ def test_plot_seed_curves_draws_the_iqm_over_seeds_with_a_band():
             for x in (1, 2, 3)
         ]
     )
-    fig = readable(plots.plot_seed_curves(df, "global_step", "eval_return"))
+    fig = readable(plots.plot_curves(df, "global_step", "eval_return", unit="seed"))
     (ax,) = fig.axes
     assert [line.get_label() for line in ax.lines] == ["wogm", "m-wgm"]
     assert len(ax.collections) == 2  # the bands
