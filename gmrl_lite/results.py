@@ -34,7 +34,6 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from scipy.stats import bootstrap, trim_mean
 
 from gmrl_lite.plots import (
     METHOD_COLORS,
@@ -44,8 +43,9 @@ from gmrl_lite.plots import (
     legend_below,
     no_data,
     panel_grid,
+    plot_band,
 )
-from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm, verdict
+from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm, iqm_columns, verdict
 from gmrl_lite.sweep import load
 
 SWEEPS = Path(__file__).resolve().parents[1] / "data" / "sweeps"
@@ -222,16 +222,7 @@ class Grid:
         values = a.to_numpy(float)
         if not values.size:
             return empty
-        low = high = point = trim_mean(values, 0.25, axis=0)
-        if len(values) >= 2:  # all bins at once: resample seeds (rows)
-            ci = bootstrap(
-                (values,),
-                lambda v, axis: trim_mean(v, 0.25, axis=axis),
-                n_resamples=2000,
-                method="percentile",
-                rng=np.random.default_rng(0),
-            ).confidence_interval
-            low, high = ci.low, ci.high
+        point, low, high = iqm_columns(values)
         return pd.DataFrame({x: a.columns, "iqm": point, "low": low, "high": high})
 
     def table(
@@ -287,13 +278,9 @@ def plot_points(
         own = len(points) <= 5 and methods.count(point.get("method")) == 1
         color = METHOD_COLORS.get(point.get("method")) if own else None
         for ax, y in zip(axes, ys, strict=True):
-            band = grid.band(y, **point)
-            if len(band):
-                x, marker = band.columns[0], "o" if len(band) == 1 else None
-                ax.plot(band[x], band.iqm, label=name, color=color, marker=marker)
-                ax.fill_between(
-                    band[x], band.low, band.high, color=color, alpha=0.2, lw=0
-                )
+            band = grid.band(y, **point).assign(point=name)
+            x, style = band.columns[0], lambda _: {"color": color}  # noqa: B023
+            plot_band(ax, band, by="point", x=x, style=style)
     xlabel = "training episode" if "episode_bin" in grid.curves else "environment step"
     for ax, y in zip(axes, ys, strict=True):
         ax.set_xlabel(xlabel)

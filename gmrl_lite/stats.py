@@ -97,6 +97,18 @@ def bin_edges(x: pd.Series, bin: float) -> pd.Series:
     return -(-x // bin) * bin
 
 
+def iqm_columns(values: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per column of a (units × points) array: the IQM over the units and its
+    95 % bootstrap CI, the units resampled jointly for every column (one
+    vectorised bootstrap: a learning curve's bins at once)."""
+    v = np.asarray(values, float).T  # points × units: resample the last axis
+    point = _iqm(v)
+    if v.shape[-1] < 2:
+        return point, point, point
+    ci = _bootstrap((v,), _iqm, 0.95).confidence_interval
+    return point, ci.low, ci.high
+
+
 def iqm_band(
     df: pd.DataFrame,
     x: str,
