@@ -31,8 +31,8 @@ from typing import Any
 
 
 def field_docs(cls: type) -> dict[str, str]:
-    """The docstring written under each field of dataclass `cls` (and of the
-    dataclasses it inherits from; a redeclared field's own docstring wins)."""
+    """The docstring under each field of dataclass `cls` and of the dataclasses
+    it inherits from (a redeclared field's own docstring wins)."""
     docs = {}
     for klass in reversed(cls.__mro__):
         if not dataclasses.is_dataclass(klass):
@@ -50,14 +50,12 @@ def field_docs(cls: type) -> dict[str, str]:
     return docs
 
 
-_BOOLS = {"true": True, "yes": True, "on": True, "1": True,
-          "false": False, "no": False, "off": False, "0": False}  # fmt: skip
-
-
 def _parse_bool(text: str) -> bool:
-    if text.lower() not in _BOOLS:
-        raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
-    return _BOOLS[text.lower()]
+    if text.lower() in ("true", "yes", "on", "1"):
+        return True
+    if text.lower() in ("false", "no", "off", "0"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
 
 
 def _parser_for(annotation: Any) -> Any:
@@ -69,23 +67,21 @@ def _parser_for(annotation: Any) -> Any:
     args = typing.get_args(annotation)
     if typing.get_origin(annotation) is tuple:
         return lambda s: tuple(int(x) for x in s.replace("x", ",").split(",") if x)
-    if args:  # a union such as `float | None` or `int | str`
+    if not args:
+        return str
 
-        def convert(s: str) -> Any:
-            if s.lower() == "none" and type(None) in args:
-                return None
-            for kind in (int, float):
-                if kind in args:
-                    try:
-                        return kind(s)
-                    except ValueError:
-                        pass
-            if str in args:
-                return s
-            raise ValueError(s)
+    def convert(s: str) -> Any:  # a union such as `float | None` or `int | str`
+        if s.lower() == "none" and type(None) in args:
+            return None
+        for kind in (int, float):
+            if kind in args:
+                with contextlib.suppress(ValueError):
+                    return kind(s)
+        if str in args:
+            return s
+        raise ValueError(s)
 
-        return convert
-    return str
+    return convert
 
 
 def add_arguments(
@@ -97,8 +93,7 @@ def add_arguments(
     """One `--name` option per field of dataclass `cls` (default: the field's;
     with `unset`, none: an option not given is absent from the namespace, for
     configs whose other values come from elsewhere, such as a preset)."""
-    docs = field_docs(cls)
-    hints = typing.get_type_hints(cls)
+    docs, hints = field_docs(cls), typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
         if f.name in skip:
             continue
@@ -117,31 +112,34 @@ def add_arguments(
 
 def from_arguments(cls: type, args: argparse.Namespace, **overrides: Any) -> Any:
     """The dataclass `cls` built from parsed arguments."""
-    values = {
-        f.name: getattr(args, f.name)
-        for f in dataclasses.fields(cls)
-        if hasattr(args, f.name)
-    }
-    return cls(**{**values, **overrides})
+    names = [f.name for f in dataclasses.fields(cls) if hasattr(args, f.name)]
+    return cls(**{**{name: getattr(args, name) for name in names}, **overrides})
 
 
-def write_atomic(path: Path, data: bytes | str) -> None:
-    """Write `data` to `path` through a temporary file in the same folder."""
+@contextlib.contextmanager
+def _replacing(path: Path) -> Iterator[str]:
+    """A temporary file beside `path` that replaces it once the block completes
+    (and is removed if the block fails)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
+        yield tmp
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
 
 
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Write `data` to `path` through a temporary file in the same folder."""
+    with _replacing(path) as tmp:
+        Path(tmp).write_bytes(data.encode() if isinstance(data, str) else data)
+
+
 def write_json(path: Path, obj: Any, rows: str | None = None) -> None:
-    """Atomically write `obj` as indented JSON; with `rows`, the list of
-    dicts obj[rows] (a run's curve) one dict a line."""
+    """Atomically write `obj` as `dumps_json(obj, rows)`."""
     write_atomic(path, dumps_json(obj, rows) + "\n")
 
 
@@ -160,9 +158,10 @@ def dumps_json(obj: Any, rows: str | None = None) -> str:
 def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
     """Atomically write dicts as CSV rows (columns: every key, first seen
     first; a missing value is an empty cell) with the standard library only."""
-    keys = list(dict.fromkeys(k for row in rows for k in row))
     text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=keys)
+    writer = csv.DictWriter(
+        text, fieldnames=list(dict.fromkeys(k for r in rows for k in r))
+    )
     writer.writeheader()
     writer.writerows(rows)
     write_atomic(path, text.getvalue())
@@ -170,29 +169,22 @@ def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
 
 def write_table(path: Path, df: Any) -> None:
     """Atomically write a pandas DataFrame as Parquet (`.parquet`) or CSV."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        if path.suffix == ".parquet":  # zstd; integers delta-, floats byte-split
-            kinds = {c: df[c].dtype.kind for c in df.columns}
-            encoding = {c: "DELTA_BINARY_PACKED" for c, k in kinds.items() if k in "iu"}
-            floats = [c for c, k in kinds.items() if k == "f"]  # float16 too
-            encoding.update(dict.fromkeys(floats, "BYTE_STREAM_SPLIT"))
-            df.to_parquet(
-                tmp,
-                index=False,
-                compression="zstd",
-                compression_level=9,
-                use_dictionary=[c for c in df.columns if c not in encoding],
-                column_encoding=encoding,
-            )
-        else:
+    with _replacing(path) as tmp:
+        if Path(path).suffix != ".parquet":
             df.to_csv(tmp, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+            return
+        # zstd; integers delta-, floats (float16 too) byte-split
+        kinds = {c: df[c].dtype.kind for c in df.columns}
+        encoding = {c: "DELTA_BINARY_PACKED" for c, k in kinds.items() if k in "iu"}
+        encoding.update({c: "BYTE_STREAM_SPLIT" for c, k in kinds.items() if k == "f"})
+        df.to_parquet(
+            tmp,
+            index=False,
+            compression="zstd",
+            compression_level=9,
+            use_dictionary=[c for c in df.columns if c not in encoding],
+            column_encoding=encoding,
+        )
 
 
 def to_bytes(obj: Any) -> bytes:
@@ -204,20 +196,23 @@ def to_bytes(obj: Any) -> bytes:
     return buf.getvalue()
 
 
+def git(*args: str) -> str:
+    """The output of `git ARGS` in this package's checkout ("" without git)."""
+    try:
+        done = subprocess.run(
+            ["git", *args], capture_output=True, text=True, cwd=Path(__file__).parent
+        )
+    except OSError:
+        return ""
+    return done.stdout.strip() if done.returncode == 0 else ""
+
+
 def provenance(command: list[str] | None = None) -> dict[str, Any]:
     """Who made a result: the command, package and torch versions, git
     commit (and whether the tree had uncommitted changes), date (UTC)."""
     import torch
 
     import gmrl_lite
-
-    def git(*args: str) -> str:
-        try:
-            done = subprocess.run(["git", *args], capture_output=True, text=True,
-                                  cwd=Path(__file__).parent, check=False)  # fmt: skip
-        except OSError:
-            return ""
-        return done.stdout.strip()
 
     command = command or ["python", "-m", "gmrl_lite", *sys.argv[1:]]
     return {
@@ -235,8 +230,7 @@ def require(config: Any, rules: dict[str, tuple[bool, str]]) -> None:
     `rules` maps a field to (whether its value is allowed, what is allowed)."""
     for name, (ok, allowed) in rules.items():
         if not ok:
-            value = getattr(config, name)
-            raise ValueError(f"{name} must be {allowed}, got {value!r}")
+            raise ValueError(f"{name} must be {allowed}, got {getattr(config, name)!r}")
 
 
 def is_count(value: Any, low: int = 0) -> bool:
@@ -301,11 +295,10 @@ def check_writable(root: Path, folders: list[Path]) -> None:
 
 @dataclasses.dataclass
 class GMConfig:
-    """Gradient monitoring's settings in a trainer's config (GMAdam's
-    arguments): every trainer's config inherits them, so a GM setting added
-    here is a setting of every trainer and an option of its command line.
-    Defaults: the paper's PPO MuJoCo set (SPEC §2); a trainer whose paper set
-    differs redeclares those fields."""
+    """Gradient monitoring's settings (GMAdam's arguments), inherited by every
+    trainer's config: a GM setting added here is a setting of every trainer
+    and an option of its command line.  Defaults: the paper's PPO MuJoCo set
+    (SPEC §2); a trainer whose paper set differs redeclares those fields."""
 
     method: str = "wogm"
     """gradient monitoring: wogm (plain Adam), f-wgm, u-wgm, m-wgm or am-wgm"""

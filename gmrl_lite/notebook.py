@@ -34,9 +34,8 @@ def without_records(nb: dict) -> dict:
     before exporting it to HTML, where they would have no representation."""
     for cell in nb.get("cells", []):
         if "outputs" in cell:
-            cell["outputs"] = [
-                out for out in cell["outputs"] if RECORD_MIME not in out.get("data", {})
-            ]
+            kept = [o for o in cell["outputs"] if RECORD_MIME not in o.get("data", {})]
+            cell["outputs"] = kept
     return nb
 
 
@@ -50,9 +49,8 @@ def read_records(notebook: str | Path | dict) -> dict[str, Any]:
     found: dict[str, Any] = {}
     for cell in nb.get("cells", []):
         for out in cell.get("outputs", []):
-            data = out.get("data", {})
-            if RECORD_MIME in data:
-                value = data[RECORD_MIME]
+            value = out.get("data", {}).get(RECORD_MIME)
+            if value is not None:
                 found.update(json.loads(value) if isinstance(value, str) else value)
     return found
 
@@ -63,30 +61,32 @@ def check_number(
     *,
     low: float | None = None,
     high: float | None = None,
-    low_open: bool = False,
     high_open: bool = False,
     integer: bool = False,
 ) -> None:
-    """Raise ValueError naming `name` unless `value` is a number in the range."""
+    """Raise ValueError naming `name` unless `value` is a number in [low, high]
+    (`high_open`: [low, high); `integer`: a whole number)."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ValueError(f"parameter {name} must be a number, got {value!r}")
     if integer and int(value) != value:
         raise ValueError(f"parameter {name} must be a whole number, got {value!r}")
     if not math.isfinite(value):
         raise ValueError(f"parameter {name} must be finite, got {value!r}")
-    too_low = low is not None and (value <= low if low_open else value < low)
-    too_high = high is not None and (value >= high if high_open else value > high)
-    if too_low or too_high:
-        lo = "-inf" if low is None else f"{low}"
-        hi = "inf" if high is None else f"{high}"
-        interval = f"{'(' if low_open or low is None else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
-        raise ValueError(f"parameter {name} must be in {interval}, got {value!r}")
+    lo = -math.inf if low is None else low
+    hi = math.inf if high is None else high
+    if value < lo or value > hi or (high_open and value == hi):
+        left, right = (
+            "(" if low is None else "[",
+            ")" if high_open or high is None else "]",
+        )
+        raise ValueError(
+            f"parameter {name} must be in {left}{lo}, {hi}{right}, got {value!r}"
+        )
 
 
 def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> None:
     """Raise ValueError naming `name` unless `value` is one of `allowed`."""
-    allowed = list(allowed)
-    if value not in allowed:
+    if value not in (allowed := list(allowed)):
         raise ValueError(f"parameter {name} must be one of {allowed}, got {value!r}")
 
 
@@ -102,20 +102,11 @@ def show(fig: Any) -> None:
 
 def frames_to_gif(frames: Sequence[Any], fps: int = 20) -> bytes:
     """Frames (H×W×3 uint8 arrays) as an animated GIF, for inline display
-    (Pillow: no ffmpeg needed)."""
-    import io
-
+    (no ffmpeg needed)."""
+    import imageio.v3 as iio
     import numpy as np
-    from PIL import Image
 
-    images = [Image.fromarray(np.asarray(f, np.uint8)) for f in frames]
-    buffer = io.BytesIO()
-    images[0].save(
-        buffer,
-        format="GIF",
-        save_all=True,
-        append_images=images[1:],
-        duration=int(1000 / fps),
-        loop=0,
+    frames = [np.asarray(f, np.uint8) for f in frames]
+    return iio.imwrite(
+        "<bytes>", frames, extension=".gif", duration=1000 // fps, loop=0
     )
-    return buffer.getvalue()

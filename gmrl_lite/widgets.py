@@ -1,19 +1,12 @@
-"""ipywidgets helpers the notebooks share.
+"""ipywidgets the notebooks share.
 
-`slider_explorer(render, sliders)` redraws a figure when a slider is
-released (the sliders should have ``continuous_update=False``).  Each figure
-is made once per slider position: positions are rounded to the slider's
-step and cached, so a revisited position answers at once.  The figure is
-shown as an inline PNG (image/png) in an `ipywidgets.Output` (the browser test looks for
-a slider labelled exactly ``λ`` and checks that the image changes with it).
-
-`live_button(run, total)` is a button that runs a short training with a
-tqdm progress bar (`run` gets ``advance(n)``, for the trainer's progress
-callback) and shows the figure it returns; a `run` whose inputs are not
-ready yet (a NameError, or `NotReady`) is answered in one line.
-
-A saved notebook does not keep widget output: draw the default result as a
-plain figure as well.
+`slider_explorer(render, sliders)` shows `render(**values)` as an inline PNG
+in an Output under its sliders (the browser test moves a slider labelled
+exactly ``λ`` and checks that the image changes), redrawn when a slider is
+released.  Figures are cached by position, rounded to the slider's step.
+`live_button(run, total)` runs a short training with a progress bar and shows
+the figure it returns.  A saved notebook does not keep widget output: draw
+the default result as a plain figure as well.
 """
 
 from __future__ import annotations
@@ -29,23 +22,27 @@ import ipywidgets as widgets
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
+COMPUTING = "<i>computing…</i>"
+"""What a SliderExplorer's status label shows while it renders a new position."""
+
+
+def _slider(description: str, value: float, **options: Any) -> widgets.FloatSlider:
+    """A float slider that sends its value when released."""
+    return widgets.FloatSlider(
+        value=value, description=description, continuous_update=False, **options
+    )
+
 
 def lam_slider(value: float = 0.5, **kwargs: Any) -> widgets.FloatSlider:
     """The λ slider every notebook uses (label exactly "λ")."""
     options = dict(min=0.0, max=2.0, step=0.05, readout_format=".2f")
-    options.update(kwargs)
-    return widgets.FloatSlider(
-        value=value, description="λ", continuous_update=False, **options
-    )
+    return _slider("λ", value, **{**options, **kwargs})
 
 
 def zeta_slider(value: float = 0.99, **kwargs: Any) -> widgets.FloatSlider:
     """The ζ slider every notebook uses (label exactly "ζ")."""
     options = dict(min=0.9, max=0.999, step=0.001, readout_format=".3f")
-    options.update(kwargs)
-    return widgets.FloatSlider(
-        value=value, description="ζ", continuous_update=False, **options
-    )
+    return _slider("ζ", value, **{**options, **kwargs})
 
 
 def figure_png(fig: Figure, dpi: int = 100) -> bytes:
@@ -58,41 +55,17 @@ def figure_png(fig: Figure, dpi: int = 100) -> bytes:
 
 def png_output(png: bytes) -> dict:
     """A Jupyter display_data output holding the PNG (what an Output shows)."""
-    return {
-        "output_type": "display_data",
-        "data": {
-            "image/png": base64.b64encode(png).decode("ascii"),
-            "text/plain": "<Figure>",
-        },
-        "metadata": {},
-    }
-
-
-def _rounded(widget: widgets.Widget, value: Any) -> Any:
-    """A slider value rounded to the slider's step (so 0.30000000000000004
-    and 0.3 are one position); other values unchanged."""
-    step = getattr(widget, "step", None)
-    if isinstance(value, float) and step:
-        return round(round(value / step) * step, 10)
-    return value
-
-
-COMPUTING = "<i>computing…</i>"
-"""What a SliderExplorer's status label shows while it renders a new position."""
+    encoded = base64.b64encode(png).decode("ascii")
+    data = {"image/png": encoded, "text/plain": "<Figure>"}
+    return {"output_type": "display_data", "data": data, "metadata": {}}
 
 
 class SliderExplorer(widgets.VBox):
     """Sliders over an Output that shows `render(**values)` for their values.
 
-    While `render` computes a new position, a label beside the sliders says
-    "computing…" (a slow render, e.g. a short training run, shows that it is
-    working); revisited positions come from the cache at once.
-
-    Attributes:
-        sliders: the sliders, by the keyword of `render` they set.
-        output: the Output holding the current image.
-        status: the label that says "computing…" while a new figure is made.
-        renders: how many figures `render` has made (cache misses).
+    While `render` computes a new position, the `status` label beside the
+    sliders says COMPUTING; revisited positions come from the cache at once.
+    `renders` counts the figures `render` has made (cache misses).
     """
 
     def __init__(
@@ -101,17 +74,12 @@ class SliderExplorer(widgets.VBox):
         sliders: Mapping[str, widgets.ValueWidget],
         *,
         cache_size: int = 256,
-        dpi: int = 100,
     ) -> None:
-        self.render = render
-        self.sliders = dict(sliders)
-        self.output = widgets.Output()
-        self.cache_size = cache_size
-        self.dpi = dpi
-        self.renders = 0
+        self.render, self.sliders, self.output = render, dict(sliders), widgets.Output()
+        self.cache_size, self.renders = cache_size, 0
         self._cache: OrderedDict[tuple, tuple[Figure, bytes]] = OrderedDict()
         for slider in self.sliders.values():
-            slider.observe(self._on_change, names="value")
+            slider.observe(lambda _: self.redraw(), names="value")
         self.status = widgets.HTML(layout=widgets.Layout(min_width="8em"))
         self.status.add_class("gm-explorer-status")
         controls = widgets.HBox([*self.sliders.values(), self.status])
@@ -120,12 +88,15 @@ class SliderExplorer(widgets.VBox):
         self.redraw()
 
     def key(self, **values: Any) -> tuple:
-        """The cache key of slider values (missing ones: the current values)."""
-        merged = {name: s.value for name, s in self.sliders.items()}
-        merged.update(values)
-        return tuple(
-            (name, _rounded(self.sliders[name], merged[name])) for name in self.sliders
-        )
+        """The cache key of slider values (missing ones: the current values),
+        each rounded to its slider's step (0.30000000000000004 is 0.3)."""
+        key = []
+        for name, slider in self.sliders.items():
+            value, step = values.get(name, slider.value), getattr(slider, "step", None)
+            if isinstance(value, float) and step:
+                value = round(round(value / step) * step, 10)
+            key.append((name, value))
+        return tuple(key)
 
     def _entry(self, key: tuple) -> tuple[Figure, bytes]:
         if key in self._cache:
@@ -133,9 +104,8 @@ class SliderExplorer(widgets.VBox):
             return self._cache[key]
         fig = self.render(**dict(key))
         self.renders += 1
-        entry = (fig, figure_png(fig, self.dpi))
+        entry = self._cache[key] = (fig, figure_png(fig))
         plt.close(fig)
-        self._cache[key] = entry
         if len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
         return entry
@@ -149,17 +119,14 @@ class SliderExplorer(widgets.VBox):
         return self._entry(self.key(**values))[1]
 
     def redraw(self) -> None:
-        """Show the image for the sliders' current values."""
-        # replacing the outputs in one assignment: no flicker, no kernel needed
+        """Show the image for the sliders' current values (replacing the
+        outputs in one assignment: no flicker, no kernel needed)."""
         if self.key() not in self._cache:
             self.status.value = COMPUTING
         try:
             self.output.outputs = (png_output(self.png()),)
         finally:
             self.status.value = ""
-
-    def _on_change(self, change: dict) -> None:
-        self.redraw()
 
 
 def slider_explorer(
@@ -170,7 +137,6 @@ def slider_explorer(
     """A cached explorer: `render(**{name: slider.value})` under the sliders.
 
     Example:
-        >>> import matplotlib.pyplot as plt
         >>> def render(lam):
         ...     fig, ax = plt.subplots()
         ...     ax.plot([0, 1], [0, lam])
@@ -184,77 +150,49 @@ def slider_explorer(
     return SliderExplorer(render, sliders, **kwargs)
 
 
-class NotReady(Exception):
-    """Raised by a live button's `run` when its inputs are not there yet; the
-    button shows the message in one line instead of a traceback."""
-
-
-def _stream(text: str) -> dict:
-    return {"output_type": "stream", "name": "stdout", "text": text + "\n"}
-
-
-def _error(err: BaseException) -> dict:
-    return {
-        "output_type": "error",
-        "ename": type(err).__name__,
-        "evalue": str(err),
-        "traceback": traceback.format_exception(type(err), err, err.__traceback__),
-    }
-
-
 def live_button(
     run: Callable[[Callable[[int], None]], Figure],
     total: int,
     *,
     description: str = "train live",
-    dpi: int = 100,
 ) -> widgets.VBox:
-    """A button that calls ``run(advance)`` with a tqdm progress bar of
-    `total` steps (``advance(n)`` moves it by n; pass it to the trainer's
-    progress callback) and shows the returned figure below.  The button is
-    disabled while the run lasts.
+    """A button that calls ``run(advance)`` with a tqdm progress bar of `total`
+    steps (``advance(n)`` moves it by n: pass it to the trainer's progress
+    callback) and shows the returned figure below; disabled while it runs.
 
-    Everything is set from the kernel: the bar is a widget in the box (not
-    displayed into the Output) and the figure replaces the Output's outputs
-    in one assignment.  (Capturing with ``with output:`` in a click handler
-    lets the front end sync its captured outputs back after the handler
-    returns, which overwrote the figure.)
-
-    A `run` that raises NameError (a cell above it has not run yet) or
-    `NotReady` is answered with one line; any other error with its traceback
-    in the Output.
+    The bar is a widget in the box and the figure replaces the Output's
+    outputs in one assignment, from the kernel (capturing with ``with
+    output:`` in a click handler let the front end overwrite the figure).
+    A `run` that raises NameError (a cell above has not run yet) is answered
+    in one line; any other error with its traceback.
     """
     from tqdm.notebook import tqdm
 
     button = widgets.Button(description=description, icon="play")
-    progress = widgets.Box()
-    output = widgets.Output()
+    progress, output = widgets.Box(), widgets.Output()
     box = widgets.VBox([button, progress, output])
 
     def on_click(_: widgets.Button) -> None:
-        button.disabled = True
-        output.outputs = ()
-        bar = tqdm(total=total, desc=description, display=False, leave=True)
-        box.bar = bar
+        button.disabled, output.outputs = True, ()
+        box.bar = bar = tqdm(total=total, desc=description, display=False, leave=True)
         progress.children = (bar.container,)
-
-        def advance(n: int = 1) -> None:
-            bar.update(max(0, min(n, total - bar.n)))
-
         try:
             try:
-                fig = run(advance)
+                fig = run(lambda n=1: bar.update(max(0, min(n, total - bar.n))))
             finally:
                 bar.close()
-            output.outputs = (png_output(figure_png(fig, dpi)),)
+            output.outputs = (png_output(figure_png(fig)),)
             plt.close(fig)
-        except (NameError, NotReady) as err:
+        except NameError as err:
             progress.children = ()
+            text = f"{description}: not ready, run the cells above first ({err})\n"
             output.outputs = (
-                _stream(f"{description}: not ready, run the cells above first ({err})"),
+                {"output_type": "stream", "name": "stdout", "text": text},
             )
         except Exception as err:  # shown where the student looks
-            output.outputs = (_error(err),)
+            trace = traceback.format_exception(type(err), err, err.__traceback__)
+            error = dict(ename=type(err).__name__, evalue=str(err), traceback=trace)
+            output.outputs = ({"output_type": "error", **error},)
         finally:
             button.disabled = False
 
