@@ -97,9 +97,7 @@ def add_arguments(
     for f in dataclasses.fields(cls):
         if f.name in skip:
             continue
-        default = (
-            f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        )
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default
         parser.add_argument(
             f"--{f.name.replace('_', '-')}",
             dest=f.name,
@@ -159,9 +157,8 @@ def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
     """Atomically write dicts as CSV rows (columns: every key, first seen
     first; a missing value is an empty cell) with the standard library only."""
     text = io.StringIO()
-    writer = csv.DictWriter(
-        text, fieldnames=list(dict.fromkeys(k for r in rows for k in r))
-    )
+    keys = list(dict.fromkeys(k for row in rows for k in row))
+    writer = csv.DictWriter(text, fieldnames=keys)
     writer.writeheader()
     writer.writerows(rows)
     write_atomic(path, text.getvalue())
@@ -265,13 +262,9 @@ def parse_seeds(text: str) -> tuple[int, ...]:
             lo, _, hi = part.partition("-")
             seeds += range(int(lo), int(hi or lo) + 1)
     except ValueError:
-        raise ValueError(
-            f"--seeds must look like 0-9 or 0,2,5-7, got {text!r}"
-        ) from None
+        raise ValueError(f"--seeds {text!r} must look like 0-9 or 0,2,5-7") from None
     if not seeds:
-        raise ValueError(
-            f"--seeds {text!r} names no seed (a range lo-hi needs lo <= hi)"
-        )
+        raise ValueError(f"--seeds {text!r} names no seed (lo-hi needs lo <= hi)")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"--seeds {text!r} names a seed twice")
     return tuple(seeds)
@@ -285,12 +278,10 @@ def check_writable(root: Path, folders: list[Path]) -> None:
             raise FileExistsError(f"{out} is not empty; choose another --out")
     try:
         root.mkdir(parents=True, exist_ok=True)
-        (root / ".written").touch()
-        (root / ".written").unlink()
+        tempfile.TemporaryFile(dir=root).close()
     except OSError as err:
-        raise OSError(
-            f"cannot write the run folder {root}: {err.strerror or err}"
-        ) from None
+        reason = err.strerror or err
+        raise OSError(f"cannot write the run folder {root}: {reason}") from None
 
 
 @dataclasses.dataclass

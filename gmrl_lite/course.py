@@ -27,7 +27,11 @@ from typing import Any, NamedTuple
 from gmrl_lite.config import git
 
 ROOT = Path(__file__).resolve().parents[1]
-BUDGETS = ("default", "ci")
+BUDGETS = {
+    "default": "each notebook's own parameters, the figures a reader sees in JupyterLab",
+    "ci": "the tiny CI budgets of tests/nbchecks: the numbers are a smoke test, not results",
+}
+"""The budgets a site is built with, and what each means."""
 MATHJAX = Path("/usr/share/javascript/mathjax")
 """Debian's MathJax 2.7 (`apt-get install libjs-mathjax`; `make course` does it)."""
 _MATHJAX_PARTS = (
@@ -42,8 +46,7 @@ class CourseBuildError(RuntimeError):
 
 
 class Entry(NamedTuple):
-    """One notebook of the course map: its `NN` prefix, short title, what it
-    teaches, and the sliders (or views) it offers."""
+    """A notebook of the map: `NN` prefix, title, idea, sliders (or views)."""
 
     number: str
     title: str
@@ -95,23 +98,17 @@ def notebook_title(notebook: str | Path | dict) -> str:
 
 
 def data_provenance(data_dir: str | Path = ROOT / "data") -> list[dict[str, Any]]:
-    """The studies committed under `data_dir`: each `<study>/PROVENANCE.json`
-    (and `sweeps/<name>/`), with `study` (its folder) added.
-
-    Every committed result names the `command` that remakes it and (by
-    convention) the `gmrl_lite` `version`, the git `commit` and the `date`.
-    """
+    """The `PROVENANCE.json` of each study under `data_dir` (and `sweeps/`), with
+    `study` (its folder) added: the `command` that remade it, and by convention
+    the `gmrl_lite` `version`, the git `commit` and the `date`."""
     data_dir, found = Path(data_dir), []
     paths = [
-        *data_dir.glob("*/PROVENANCE.json"),
-        *data_dir.glob("sweeps/*/PROVENANCE.json"),
+        p for s in ("*", "sweeps/*") for p in data_dir.glob(f"{s}/PROVENANCE.json")
     ]
     for path in sorted(paths):
         entry = json.loads(path.read_text())
         if not isinstance(entry, dict) or "command" not in entry:
-            raise ValueError(
-                f"{path}: a provenance file is a JSON object with a 'command'"
-            )
+            raise ValueError(f"{path}: provenance is a JSON object with a 'command'")
         found.append({**entry, "study": path.parent.relative_to(data_dir).as_posix()})
     return found
 
@@ -122,9 +119,7 @@ def ci_parameters(
     """The CI budget of a notebook: `PARAMETERS` of `tests/nbchecks/NAME.py`."""
     path = Path(checks_dir) / f"{Path(notebook).stem}.py"
     if not path.exists():
-        raise FileNotFoundError(
-            f"{Path(notebook).name} has no check module {path}: no CI budget"
-        )
+        raise FileNotFoundError(f"{path.stem}: no CI budget (no check module {path})")
     return dict(runpy.run_path(str(path))["PARAMETERS"])
 
 
@@ -146,12 +141,9 @@ def execute(notebook: Path, out: Path, parameters: dict[str, Any]) -> None:
 
 
 def bundle_mathjax(out_dir: Path, source: Path = MATHJAX, log=print) -> str | None:
-    """Copy MathJax into `out_dir/mathjax/`; return the pages' relative `mathjax_url`.
-
-    nbconvert's pages load MathJax from a CDN, so offline every formula would
-    stay raw LaTeX.  Only what TeX with CommonHTML output needs is copied
-    (about 1.5 MB of Debian's 54 MB).  Without `source`: None (the CDN), said once.
-    """
+    """Copy the MathJax parts that TeX with CommonHTML output needs (1.5 MB)
+    into `out_dir/mathjax/`, so that formulas render offline; return the pages'
+    `mathjax_url`.  Without `source`: None (nbconvert's CDN), said once."""
     if not (source / "MathJax.js").exists():
         log(
             f"[course] no MathJax at {source}: formulas need network access (a CDN); "
@@ -168,12 +160,9 @@ def bundle_mathjax(out_dir: Path, source: Path = MATHJAX, log=print) -> str | No
     return "mathjax/MathJax.js?config=TeX-AMS_CHTML-full,Safe"
 
 
-def export_html(
-    notebook: Path | Any, out: Path, *, mathjax_url: str | None = None
-) -> None:
-    """Export a notebook (an executed `.ipynb`, or a notebook node) without its
-    records to a standalone HTML page in JupyterLab's look, loading MathJax
-    from `mathjax_url` (default: nbconvert's CDN)."""
+def export_html(notebook: Any, out: Path, *, mathjax_url: str | None = None) -> None:
+    """Export a notebook (an `.ipynb` path, or a notebook node) without its
+    records to a standalone HTML page in JupyterLab's look."""
     import nbformat
     from nbconvert import HTMLExporter
 
@@ -187,65 +176,45 @@ def export_html(
     out.write_text(body, encoding="utf-8")
 
 
-_BUDGET_NOTE = {
-    "default": "each notebook's own parameters, the figures a reader sees in JupyterLab",
-    "ci": "the tiny CI budgets of tests/nbchecks: the numbers are a smoke test, not results",
-}
-
-
 def write_index(
-    out_dir: Path,
-    built: list[dict[str, Any]],
-    *,
-    budget: str,
-    command: str,
-    mathjax_url: str | None = None,
+    out_dir: Path, built: list[dict[str, Any]], *, budget: str, command: str, **kw: Any
 ) -> Path:
-    """Write `index.html`: the course map as a table, linking every notebook
-    built (`built`: a dict per notebook with its `number`, `title`, `html`
-    page or None, `seconds` and `error` or None); unmapped notebooks last."""
+    """Write `index.html` (through `export_html(..., **kw)`): the course map,
+    linking each notebook `built` (dicts of its `number`, `title`, `html` page
+    or None, `seconds`, `error` or None); notebooks not in the map last."""
     import nbformat
 
     by_number = {b["number"]: b for b in built}
-    mapped = [entry.number for entry in COURSE_MAP]
-    extra = [
-        Entry(n, b["title"], "", ()) for n, b in by_number.items() if n not in mapped
-    ]
+    entries = {entry.number: entry for entry in COURSE_MAP}
+    for number, b in sorted(by_number.items()):
+        entries.setdefault(number, Entry(number, b["title"], "", ()))
     written = {notebook_number(p) for p in course_notebooks()}
     rows = ["| # | notebook | the idea | widgets | run time |", "|---|---|---|---|---|"]
-    for entry in (*COURSE_MAP, *sorted(extra)):
-        b, title = by_number.get(entry.number), _text(entry.title)
+    for number, title, idea, widgets in entries.values():
+        b, seconds = by_number.get(number), ""
         if b is None:
-            seconds = ""
-            title += (
-                " (not in this build)"
-                if entry.number in written
-                else " (not written yet)"
-            )
+            here = number in written
+            title += " (not in this build)" if here else " (not written yet)"
         else:
-            seconds, title = f"{b['seconds']:.0f} s", _text(b["title"])
+            title, seconds = _text(b["title"]), f"{b['seconds']:.0f} s"
             title = f"[{title}]({b['html']})" if b["html"] else title
             title += f" (failed: {_text(b['error'])})" if b["error"] else ""
-        widgets = ", ".join(entry.widgets) or "–"
-        rows.append(
-            f"| {entry.number} | {title} | {entry.idea} | {widgets} | {seconds} |"
-        )
+        widgets = ", ".join(widgets) or "–"
+        rows.append(f"| {number} | {title} | {idea} | {widgets} | {seconds} |")
     commit = git("rev-parse", "--short", "HEAD") or "unknown"
     date = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     text = f"""# gmrl_lite: Gradient Monitored Reinforcement Learning, the course
 
 The notebooks in teaching order, executed with the **{budget}** budget
-({_BUDGET_NOTE[budget]}).  Widgets are shown as they were saved; to move the
+({BUDGETS[budget]}).  Widgets are shown as they were saved; to move the
 sliders, open the notebooks in JupyterLab (`make lab`).
 
 {chr(10).join(rows)}
 
 Built {date} from commit {commit} with `{command}`."""
-    cell = nbformat.v4.new_markdown_cell(text)
-    nb = nbformat.v4.new_notebook(
-        cells=[cell], metadata={"title": "gmrl_lite: the course"}
-    )
-    export_html(nb, out_dir / "index.html", mathjax_url=mathjax_url)
+    cell, meta = nbformat.v4.new_markdown_cell(text), {"title": "gmrl_lite: the course"}
+    nb = nbformat.v4.new_notebook(cells=[cell], metadata=meta)
+    export_html(nb, out_dir / "index.html", **kw)
     return out_dir / "index.html"
 
 
@@ -266,7 +235,7 @@ def build(
     `notebooks` defaults to every `NN_*.ipynb` under `notebooks/`.  A notebook
     that fails is marked on the index page (its half-executed copy is kept
     under `out_dir/executed/`) and, once the site is written, raises
-    CourseBuildError.  Formulas render from a local MathJax when installed.
+    CourseBuildError.
     """
     if budget not in BUDGETS:
         raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}")
@@ -275,44 +244,34 @@ def build(
     notebooks = course_notebooks() if notebooks is None else list(map(Path, notebooks))
     if not notebooks:
         raise FileNotFoundError("no course notebooks (NN_name.ipynb) to build")
-    mathjax_url = bundle_mathjax(out_dir, log=log)
+    kw = {"mathjax_url": bundle_mathjax(out_dir, log=log)}
     built = []
     for nb in notebooks:
         parameters = ci_parameters(nb) if budget == "ci" else {}
-        log(
-            f"[course] {nb.name}: executing ({budget} budget{', ' + str(parameters) if parameters else ''})"
-        )
-        start, executed, error = (
-            time.perf_counter(),
-            out_dir / "executed" / nb.name,
-            None,
-        )
+        budget_text = f"{budget} budget" + (f", {parameters}" if parameters else "")
+        log(f"[course] {nb.name}: executing ({budget_text})")
+        start, executed = time.perf_counter(), out_dir / "executed" / nb.name
+        error = None
         try:
             execute(nb, executed, parameters)
         except Exception as err:  # papermill's error: keep building, report at the end
-            error = (
-                f"{type(err).__name__}: {(str(err).strip().splitlines() or [''])[-1]}"
-            )
+            last = str(err).strip().splitlines() or [""]
+            error = f"{type(err).__name__}: {last[-1]}"
             log(f"[course] {nb.name}: FAILED: {err}")
         page = f"{nb.stem}.html" if executed.exists() else None
         if page:
-            export_html(executed, out_dir / page, mathjax_url=mathjax_url)
+            export_html(executed, out_dir / page, **kw)
         seconds = time.perf_counter() - start
         log(f"[course] {nb.name}: {seconds:.1f} s -> {out_dir / str(page)}")
-        number, title = notebook_number(nb), notebook_title(nb)
-        built.append(
-            dict(number=number, title=title, html=page, seconds=seconds, error=error)
-        )
+        entry = dict(number=notebook_number(nb), title=notebook_title(nb), html=page)
+        built.append({**entry, "seconds": seconds, "error": error})
     command = f"python -m gmrl_lite.course --budget {budget}"
-    index = write_index(
-        out_dir, built, budget=budget, command=command, mathjax_url=mathjax_url
-    )
+    index = write_index(out_dir, built, budget=budget, command=command, **kw)
     failed = [f"{b['number']} ({b['error']})" for b in built if b["error"]]
     log(f"[course] {len(built)} notebook(s), {len(failed)} failed, index: {index}")
     if failed:
-        raise CourseBuildError(
-            f"{len(failed)} notebook(s) failed: {', '.join(failed)}; see {index}"
-        )
+        summary = f"{len(failed)} notebook(s) failed: {', '.join(failed)}; see {index}"
+        raise CourseBuildError(summary)
     return index
 
 
@@ -322,22 +281,19 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m gmrl_lite.course",
         description="Execute the course notebooks and export them as a static HTML site.",
     )
-    budgets = "default: the notebooks' own parameters (the real figures); ci: the tiny budgets of tests/nbchecks (a quick smoke build)"
+    budgets = "; ".join(f"{name}: {means}" for name, means in BUDGETS.items())
     parser.add_argument("--budget", choices=BUDGETS, default="default", help=budgets)
-    out, where = ROOT / "build" / "course", "output folder (default: build/course)"
-    parser.add_argument("--out", default=str(out), help=where)
-    parser.add_argument(
-        "notebooks", nargs="*", help="notebooks to build (default: all)"
-    )
+    out = ROOT / "build" / "course"
+    parser.add_argument("--out", default=out, help="output folder (build/course)")
+    parser.add_argument("notebooks", nargs="*", help="the notebooks (default: all)")
     args = parser.parse_args(argv)
     notebooks = [Path(p).resolve() for p in args.notebooks] or None
-    start = time.perf_counter()
     try:
         index = build(args.out, budget=args.budget, notebooks=notebooks)
     except CourseBuildError as err:
-        print(f"[course] {err} ({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+        print(f"[course] {err}", file=sys.stderr)
         return 1
-    print(f"[course] built {index} in {time.perf_counter() - start:.0f} s")
+    print(f"[course] built {index}")
     return 0
 
 

@@ -1,11 +1,9 @@
-"""Small helpers the notebooks share: recording values for the tests,
-checking the `parameters` cell so that a bad value stops with a clear message,
-and rendered frames as an inline GIF.
+"""Helpers the notebooks share: values recorded for the tests, checks of the
+`parameters` cell that stop a bad value with a clear message, frames as a GIF.
 
-`record(name, value)` displays the value under a private MIME type only (no
-text/plain), so JupyterLab shows nothing: the student never sees it.  Papermill
-keeps it in the executed notebook, and `read_records` gets it back, so the
-notebook tests assert on what a notebook actually computed.
+`record(name, value)` displays the value under a private MIME type only, so
+JupyterLab shows nothing; papermill keeps it in the executed notebook, and
+`read_records` gets it back for the tests to assert on.
 """
 
 from __future__ import annotations
@@ -41,13 +39,10 @@ def without_records(nb: dict) -> dict:
 
 def read_records(notebook: str | Path | dict) -> dict[str, Any]:
     """All values a notebook recorded, from an executed `.ipynb` (path or dict)."""
-    nb = (
-        notebook
-        if isinstance(notebook, dict)
-        else json.loads(Path(notebook).read_text())
-    )
+    if not isinstance(notebook, dict):
+        notebook = json.loads(Path(notebook).read_text())
     found: dict[str, Any] = {}
-    for cell in nb.get("cells", []):
+    for cell in notebook.get("cells", []):
         for out in cell.get("outputs", []):
             value = out.get("data", {}).get(RECORD_MIME)
             if value is not None:
@@ -75,13 +70,10 @@ def check_number(
     lo = -math.inf if low is None else low
     hi = math.inf if high is None else high
     if value < lo or value > hi or (high_open and value == hi):
-        left, right = (
-            "(" if low is None else "[",
-            ")" if high_open or high is None else "]",
-        )
-        raise ValueError(
-            f"parameter {name} must be in {left}{lo}, {hi}{right}, got {value!r}"
-        )
+        left = "(" if low is None else "["
+        right = ")" if high_open or high is None else "]"
+        interval = f"{left}{lo}, {hi}{right}"
+        raise ValueError(f"parameter {name} must be in {interval}, got {value!r}")
 
 
 def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> None:
@@ -107,6 +99,5 @@ def frames_to_gif(frames: Sequence[Any], fps: int = 20) -> bytes:
     import numpy as np
 
     frames = [np.asarray(f, np.uint8) for f in frames]
-    return iio.imwrite(
-        "<bytes>", frames, extension=".gif", duration=1000 // fps, loop=0
-    )
+    gif = dict(extension=".gif", duration=1000 // fps, loop=0)
+    return iio.imwrite("<bytes>", frames, **gif)

@@ -26,23 +26,21 @@ COMPUTING = "<i>computing…</i>"
 """What a SliderExplorer's status label shows while it renders a new position."""
 
 
-def _slider(description: str, value: float, **options: Any) -> widgets.FloatSlider:
+def _slider(**options: Any) -> widgets.FloatSlider:
     """A float slider that sends its value when released."""
-    return widgets.FloatSlider(
-        value=value, description=description, continuous_update=False, **options
-    )
+    return widgets.FloatSlider(continuous_update=False, **options)
 
 
 def lam_slider(value: float = 0.5, **kwargs: Any) -> widgets.FloatSlider:
     """The λ slider every notebook uses (label exactly "λ")."""
     options = dict(min=0.0, max=2.0, step=0.05, readout_format=".2f")
-    return _slider("λ", value, **{**options, **kwargs})
+    return _slider(value=value, description="λ", **{**options, **kwargs})
 
 
 def zeta_slider(value: float = 0.99, **kwargs: Any) -> widgets.FloatSlider:
     """The ζ slider every notebook uses (label exactly "ζ")."""
     options = dict(min=0.9, max=0.999, step=0.001, readout_format=".3f")
-    return _slider("ζ", value, **{**options, **kwargs})
+    return _slider(value=value, description="ζ", **{**options, **kwargs})
 
 
 def figure_png(fig: Figure, dpi: int = 100) -> bytes:
@@ -186,9 +184,8 @@ def live_button(
         except NameError as err:
             progress.children = ()
             text = f"{description}: not ready, run the cells above first ({err})\n"
-            output.outputs = (
-                {"output_type": "stream", "name": "stdout", "text": text},
-            )
+            stream = dict(output_type="stream", name="stdout", text=text)
+            output.outputs = (stream,)
         except Exception as err:  # shown where the student looks
             trace = traceback.format_exception(type(err), err, err.__traceback__)
             error = dict(ename=type(err).__name__, evalue=str(err), traceback=trace)
