@@ -1,12 +1,9 @@
 """The course as a static site: `python -m gmrl_lite.course` (or `make course`).
 
-Every notebook `notebooks/NN_*.ipynb` is executed with papermill and exported
-to HTML with nbconvert into `build/course/`, beside an `index.html` that links
-them in teaching order.  Budgets: `default`, the notebooks' own `parameters`
-(the figures a reader sees in JupyterLab); `ci`, the tiny `PARAMETERS` of
-`tests/nbchecks/NAME.py` (a smoke build in minutes).  Executed copies live only
-under `build/`: the sources stay stripped.  `COURSE_MAP` is the map of the
-course; notebook 00 and the index page both draw it from here.
+Each `notebooks/NN_*.ipynb` is executed with papermill at a budget (`BUDGETS`)
+and exported with nbconvert into `build/course/`, beside an `index.html` with
+the course map (`COURSE_MAP`, which notebook 00 draws too).  Executed copies
+live only under `build/`: the sources stay stripped.
 """
 
 from __future__ import annotations
@@ -72,8 +69,7 @@ COURSE_MAP: tuple[Entry, ...] = (
 
 def course_notebooks(notebooks_dir: str | Path = ROOT / "notebooks") -> list[Path]:
     """The course's notebooks (`NN_name.ipynb`) in `notebooks_dir`, in teaching order."""
-    found = Path(notebooks_dir).glob("[0-9][0-9]_*.ipynb")
-    return sorted(found, key=lambda p: (p.name[:2], p.name))
+    return sorted(Path(notebooks_dir).glob("[0-9][0-9]_*.ipynb"))  # by name
 
 
 def notebook_number(path: str | Path) -> str:
@@ -160,9 +156,12 @@ def bundle_mathjax(out_dir: Path, source: Path = MATHJAX, log=print) -> str | No
     return "mathjax/MathJax.js?config=TeX-AMS_CHTML-full,Safe"
 
 
-def export_html(notebook: Any, out: Path, *, mathjax_url: str | None = None) -> None:
+def export_html(
+    notebook: Any, out: Path, *, mathjax_url: str | None = None, **kw: Any
+) -> None:
     """Export a notebook (an `.ipynb` path, or a notebook node) without its
-    records to a standalone HTML page in JupyterLab's look."""
+    records to a standalone HTML page in JupyterLab's look (`kw`: HTMLExporter's
+    options; `mathjax_url` None: nbconvert's CDN)."""
     import nbformat
     from nbconvert import HTMLExporter
 
@@ -170,8 +169,8 @@ def export_html(notebook: Any, out: Path, *, mathjax_url: str | None = None) -> 
 
     if isinstance(notebook, Path):
         notebook = nbformat.read(str(notebook), as_version=4)
-    local = {"mathjax_url": mathjax_url} if mathjax_url else {}
-    exporter = HTMLExporter(template_name="lab", exclude_anchor_links=True, **local)
+    kw.update({"mathjax_url": mathjax_url} if mathjax_url else {})
+    exporter = HTMLExporter(template_name="lab", **kw)
     body, _ = exporter.from_notebook_node(without_records(notebook))
     out.write_text(body, encoding="utf-8")
 
@@ -214,7 +213,7 @@ sliders, open the notebooks in JupyterLab (`make lab`).
 Built {date} from commit {commit} with `{command}`."""
     cell, meta = nbformat.v4.new_markdown_cell(text), {"title": "gmrl_lite: the course"}
     nb = nbformat.v4.new_notebook(cells=[cell], metadata=meta)
-    export_html(nb, out_dir / "index.html", **kw)
+    export_html(nb, out_dir / "index.html", exclude_anchor_links=True, **kw)
     return out_dir / "index.html"
 
 
