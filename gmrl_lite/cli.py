@@ -1,12 +1,7 @@
 """The command line: `python -m gmrl_lite <command> ...`.
 
 Each command is a module exposing `main(argv) -> int`, so its options live
-beside the code they drive; this file only dispatches:
-
-    train robot-cell | ENV_ID ...   gmrl_lite.a2c | gmrl_lite.ppo
-    study robot-cell ...            gmrl_lite.cell_study (robot-cell-confounds: cell_confounds)
-    study NAME ... / sweep SPEC ... gmrl_lite.sweep (NAME: sweeps/STUDIES[NAME])
-    bench NAME ...                  gmrl_lite.bench.NAME
+beside the code they drive; this file only dispatches (`_target` says where).
 """
 
 from __future__ import annotations

@@ -1,12 +1,10 @@
 """ipywidgets the notebooks share.
 
 `slider_explorer(render, sliders)` shows `render(**values)` as an inline PNG
-in an Output under its sliders (the browser test moves a slider labelled
-exactly ``λ`` and checks that the image changes), redrawn when a slider is
-released.  Figures are cached by position, rounded to the slider's step.
+under its sliders, redrawn (and cached) when a slider is released;
 `live_button(run, total)` runs a short training with a progress bar and shows
-the figure it returns.  A saved notebook does not keep widget output: draw
-the default result as a plain figure as well.
+its figure.  A saved notebook keeps no widget output: draw the default result
+as a plain figure as well.
 """
 
 from __future__ import annotations
@@ -63,7 +61,17 @@ class SliderExplorer(widgets.VBox):
 
     While `render` computes a new position, the `status` label beside the
     sliders says COMPUTING; revisited positions come from the cache at once.
-    `renders` counts the figures `render` has made (cache misses).
+    `renders` counts the figures `render` has made (cache misses):
+
+        >>> def render(lam):
+        ...     fig, ax = plt.subplots()
+        ...     ax.plot([0, 1], [0, lam])
+        ...     return fig
+        >>> box = SliderExplorer(render, {"lam": lam_slider(0.5)})
+        >>> box.sliders["lam"].value = 1.0
+        >>> box.sliders["lam"].value = 0.5  # revisited: from the cache
+        >>> box.renders
+        2
     """
 
     def __init__(
@@ -127,25 +135,8 @@ class SliderExplorer(widgets.VBox):
             self.status.value = ""
 
 
-def slider_explorer(
-    render: Callable[..., Figure],
-    sliders: Mapping[str, widgets.ValueWidget],
-    **kwargs: Any,
-) -> SliderExplorer:
-    """A cached explorer: `render(**{name: slider.value})` under the sliders.
-
-    Example:
-        >>> def render(lam):
-        ...     fig, ax = plt.subplots()
-        ...     ax.plot([0, 1], [0, lam])
-        ...     return fig
-        >>> box = slider_explorer(render, {"lam": lam_slider(0.5)})
-        >>> box.sliders["lam"].value = 1.0
-        >>> box.sliders["lam"].value = 0.5  # revisited: from the cache
-        >>> box.renders
-        2
-    """
-    return SliderExplorer(render, sliders, **kwargs)
+slider_explorer = SliderExplorer
+"""`slider_explorer(render, {name: slider, ...})`: the notebooks' name for it."""
 
 
 def live_button(
