@@ -22,8 +22,8 @@ STUDIES = {
     "atari-paper": "atari_paper.toml",
 }
 """`study NAME`: a short name for `sweep sweeps/<spec>`."""
-CELL_STUDIES = {"robot-cell": "cell_study", "robot-cell-confounds": "cell_confounds"}
-"""`study NAME`: the robot-cell studies' modules."""
+CELL_STUDIES = ("robot-cell", "robot-cell-confounds")
+"""`study NAME`: the robot-cell studies (gmrl_lite.cell_study)."""
 
 
 def _target(command: str, name: str | None) -> tuple[str, list[str]]:
@@ -34,7 +34,7 @@ def _target(command: str, name: str | None) -> tuple[str, list[str]]:
     if command == "bench":
         return "bench." + name.replace("-", "_"), []
     if name in CELL_STUDIES:
-        return CELL_STUDIES[name], []
+        return "cell_study", [name]
     return "sweep", [str(SWEEPS / STUDIES[name])] if name else []
 
 

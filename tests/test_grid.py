@@ -1,4 +1,4 @@
-"""gmrl_lite.grid: answering sliders from a sweep folder."""
+"""gmrl_lite.results.load_grid: answering sliders from a sweep folder."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gmrl_lite.grid import grid_slider, load_grid, plot_points, plot_table
+from gmrl_lite.results import grid_slider, load_grid, plot_points, plot_table
 
 matplotlib.use("Agg")
 

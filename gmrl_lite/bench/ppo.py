@@ -1,36 +1,23 @@
-"""Side by side: gmrl_lite's PPO against Stable-Baselines3's, same hyperparameters.
+"""`python -m gmrl_lite bench ppo [--quick]`: our PPO against Stable-Baselines3's.
 
-    python -m gmrl_lite bench ppo                 # CartPole (rl-zoo) + IDP (rl-zoo MuJoCo defaults)
-    python -m gmrl_lite bench ppo --quick         # a tiny smoke version (CI)
-
-Two hyperparameter sets, each given to both libraries with the same numbers
-(``PRESETS["sb3-cartpole"]`` = rl-zoo's ``CartPole-v1``; ``PRESETS["sb3-mujoco"]``
-= rl-zoo's MuJoCo defaults, ``normalize: true``), on ``--seeds`` seeds each:
-
-* steps per second, wall clock, whole ``learn()``/``train`` (rollout + update),
-  one process, one torch thread, runs interleaved (ours, SB3, ours, ...) so
-  that machine noise hits both; the ratio is the median over seeds;
-* final evaluation return (deterministic policy, 10 episodes, frozen
-  normalisation), with a one-sided Mann-Whitney test of "ours is worse";
-* on CartPole, the number of our seeds (of ``--cartpole-seeds``) whose
-  evaluation return reaches 475 within 100k steps (evaluated every 10k);
-* GM's end-to-end overhead: our M-WGM (no global clipping) against our WOGM
-  (global clipping), same set and seeds, ``1 - sps_mwgm / sps_wogm``.
-
-SB3 differences that remain: it resets a finished sub-env in the same step
-(its own VecEnv API) where Gymnasium 1.x resets on the next step; our
-CartPole uses Gymnasium's native numpy vector env, SB3 its DummyVecEnv of 8
-CartPoles (on IDP both step one MuJoCo env from Python).  The last line is
-``ppo_sps_vs_sb3=<ratio>``, the smaller of the two sets' median ratios.
+Both get the same hyperparameters (``PRESETS["sb3-cartpole"]``: rl-zoo's
+``CartPole-v1``; ``PRESETS["sb3-mujoco"]``: its MuJoCo defaults, normalised,
+on InvertedDoublePendulum) on ``--seeds`` seeds, run interleaved (ours, SB3,
+our M-WGM, ...) in one process and torch thread.  Per set: the median ratio
+of steps per second (whole ``learn()``/``train``), the final evaluation
+returns (deterministic, 10 episodes) with a one-sided Mann-Whitney test of
+"ours is worse", and GM's overhead ``1 - sps_mwgm / sps_wogm``.  SB3 resets a
+finished sub-env in the same step (Gymnasium 1.x: the next) and steps
+CartPole in a DummyVecEnv.  The last line is ``ppo_sps_vs_sb3=<the smaller
+set ratio>``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import sys
 import time
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -38,9 +25,10 @@ import torch
 
 from gmrl_lite import ppo
 
+say = partial(print, flush=True)  # a line per run as it ends, also into a pipe
 SETS = {
-    "cartpole": ("CartPole-v1", "sb3-cartpole", 100_000),
-    "mujoco": ("InvertedDoublePendulum-v5", "sb3-mujoco", 100_000),
+    "cartpole": ("CartPole-v1", "sb3-cartpole"),
+    "mujoco": ("InvertedDoublePendulum-v5", "sb3-mujoco"),
 }
 
 
@@ -51,6 +39,7 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
     def schedule(value: float, on: bool):
         return (lambda progress: progress * value) if on else value
 
+    net = [cfg.hidden] * cfg.layers
     return dict(
         n_steps=cfg.num_steps,
         batch_size=cfg.minibatch_size,
@@ -66,7 +55,7 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
         normalize_advantage=cfg.norm_adv,
         target_kl=cfg.target_kl,
         policy_kwargs=dict(
-            net_arch=dict(pi=[cfg.hidden] * cfg.layers, vf=[cfg.hidden] * cfg.layers),
+            net_arch=dict(pi=net, vf=net),
             activation_fn=nn.Tanh,
             ortho_init=cfg.ortho_init,
             log_std_init=cfg.log_std_init,
@@ -74,8 +63,8 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
     )
 
 
-def run_sb3(cfg: ppo.Config, eval_episodes: int = 10) -> dict[str, Any]:
-    """Train SB3's PPO with `cfg`'s hyperparameters; (sps, final eval return)."""
+def run_sb3(cfg: ppo.Config, episodes: int = 10) -> tuple[float, float]:
+    """Train SB3's PPO with `cfg`'s hyperparameters: (sps, final eval return)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -83,188 +72,70 @@ def run_sb3(cfg: ppo.Config, eval_episodes: int = 10) -> dict[str, Any]:
     from stable_baselines3.common.vec_env import VecNormalize
 
     env = make_vec_env(cfg.env_id, n_envs=cfg.num_envs, seed=cfg.seed)
-    if cfg.norm_obs or cfg.norm_reward:
-        env = VecNormalize(
-            env,
-            norm_obs=cfg.norm_obs,
-            norm_reward=cfg.norm_reward,
-            clip_obs=cfg.clip_obs,
-            clip_reward=cfg.clip_reward,
-            gamma=cfg.gamma,
-        )
+    if cfg.norm_obs or cfg.norm_reward:  # the same names in SB3 and our Config
+        keys = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma")
+        env = VecNormalize(env, **{k: getattr(cfg, k) for k in keys})
     model = PPO("MlpPolicy", env, seed=cfg.seed, device="cpu", **sb3_kwargs(cfg))
     model.set_logger(Logger(None, []))  # no output: SB3 would make a /tmp folder
     start = time.perf_counter()
     model.learn(cfg.total_timesteps)
-    wall = time.perf_counter() - start
+    sps = model.num_timesteps / (time.perf_counter() - start)
     eval_env = make_vec_env(cfg.env_id, n_envs=1, seed=10_000 + cfg.seed)
-    if isinstance(env, VecNormalize):
+    if isinstance(env, VecNormalize):  # frozen normalisation
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
         eval_env.obs_rms = env.obs_rms
-    returns, _ = evaluate_policy(
-        model,
-        eval_env,
-        n_eval_episodes=eval_episodes,
-        deterministic=True,
-        return_episode_rewards=True,
-    )
-    return {
-        "sps": model.num_timesteps / wall,
-        "final_eval_return": float(np.mean(returns)),
-    }
+    returns, _ = evaluate_policy(model, eval_env, episodes, return_episode_rewards=True)
+    return sps, float(np.mean(returns))
 
 
-def run_ours(cfg: ppo.Config) -> dict[str, Any]:
+def run_ours(cfg: ppo.Config) -> tuple[float, float]:
+    """Train our PPO: (sps, final eval return)."""
     s = ppo.run(cfg)
-    return {
-        "sps": s["sps"],
-        "final_eval_return": s["final_eval_return"],
-        "evals": [(e["global_step"], e["eval_return"]) for e in s["evals"]],
-    }
+    return s["sps"], s["final_eval_return"]
 
 
-def no_worse(ours: list[float], theirs: list[float]) -> dict[str, Any]:
-    """One-sided Mann-Whitney U of H1 'ours < SB3'; no worse if p >= 0.05."""
+def compare(name: str, seeds: int, steps: int) -> float:
+    """One set: a line per seed, then the summary line; returns the sps ratio."""
     from scipy.stats import mannwhitneyu
 
-    if len(set(ours + theirs)) == 1:
-        p = 1.0
-    else:
-        p = float(mannwhitneyu(ours, theirs, alternative="less").pvalue)
-    return {"p_ours_worse": p, "no_worse": p >= 0.05}
+    env_id, preset = SETS[name]
+    base = dict(env_id=env_id, preset=preset, total_timesteps=steps, eval_every=0)
+    runs = []
+    for seed in range(1, seeds + 1):
+        wogm, mwgm = (
+            ppo.make_config(method=m, seed=seed, **base) for m in ("wogm", "m-wgm")
+        )
+        runs.append((run_ours(wogm), run_sb3(wogm), run_ours(mwgm)))
+        (ours, r), (sb3, r3), (gm, _) = runs[-1]
+        say(
+            f"{name} seed {seed}: ours {ours:.0f} sps, return {r:.1f}; sb3 {sb3:.0f} sps, return {r3:.1f}; m-wgm {gm:.0f} sps"
+        )
+    ratio = statistics.median(ours[0] / sb3[0] for ours, sb3, _ in runs)
+    overhead = statistics.median(1 - gm[0] / ours[0] for ours, _, gm in runs)
+    ours, sb3 = ([run[k][1] for run in runs] for k in (0, 1))
+    same = len(set(ours + sb3)) == 1
+    p = 1.0 if same else float(mannwhitneyu(ours, sb3, alternative="less").pvalue)
+    worse = "no worse" if p >= 0.05 else "WORSE"
+    say(
+        f"{name}: ppo_sps_vs_sb3 {ratio:.2f} (median of {seeds}), return ours {np.mean(ours):.1f} vs sb3 {np.mean(sb3):.1f} (p ours worse {p:.3f}: {worse}), gm_overhead {overhead:+.1%}"
+    )
+    return ratio
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m gmrl_lite bench ppo", description=__doc__.split("\n\n")[0]
-    )
-    p.add_argument(
-        "--seeds", type=int, default=5, help="seeds per library and set (>= 1)"
-    )
-    p.add_argument(
-        "--cartpole-seeds", type=int, default=10, help="our seeds for the 475 criterion"
-    )
-    p.add_argument("--cartpole-steps", type=int, default=SETS["cartpole"][2])
-    p.add_argument("--mujoco-steps", type=int, default=SETS["mujoco"][2])
-    p.add_argument(
-        "--sets", default="cartpole,mujoco", help="comma list of cartpole, mujoco"
-    )
+    """Print a line per run and per set, then the ratio line; returns 0."""
+    p = argparse.ArgumentParser(prog="python -m gmrl_lite bench ppo")
+    p.add_argument("--seeds", type=int, default=5, help="seeds per library and set")
+    p.add_argument("--cartpole-steps", type=int, default=100_000)
+    p.add_argument("--mujoco-steps", type=int, default=100_000)
+    p.add_argument("--sets", default="cartpole,mujoco", help="comma list of sets")
     p.add_argument("--quick", action="store_true", help="tiny budgets (smoke test)")
-    p.add_argument(
-        "--json", default=None, help="also write the figures to this JSON file"
-    )
-    args = p.parse_args(sys.argv[1:] if argv is None else argv)
+    args = p.parse_args(argv)
     sets = [s for s in args.sets.split(",") if s]
-    bad = [s for s in sets if s not in SETS]
-    if bad or not sets:
-        print(
-            f"error: --sets must name some of {list(SETS)}, got {args.sets!r}",
-            file=sys.stderr,
-        )
-        return 2
-    if args.seeds < 1 or args.cartpole_seeds < 0:
-        print("error: --seeds must be >= 1 and --cartpole-seeds >= 0", file=sys.stderr)
-        return 2
-    if args.quick:
-        args.cartpole_steps, args.mujoco_steps = 4096, 4096
-        args.cartpole_seeds = min(args.cartpole_seeds, 1)
-    torch.set_num_threads(1)
+    if not sets or not set(sets) <= set(SETS) or args.seeds < 1:
+        p.error(f"--sets must name some of {list(SETS)} and --seeds be >= 1")
     steps = {"cartpole": args.cartpole_steps, "mujoco": args.mujoco_steps}
-    report: dict[str, Any] = {"seeds": args.seeds, "sets": {}}
-    ratios = []
-    for name in sets:
-        env_id, preset, _ = SETS[name]
-        rows = []
-        for seed in range(1, args.seeds + 1):
-            base = dict(
-                env_id=env_id,
-                preset=preset,
-                seed=seed,
-                total_timesteps=steps[name],
-                eval_every=0,
-            )
-            ours = run_ours(ppo.make_config(method="wogm", **base))
-            theirs = run_sb3(ppo.make_config(method="wogm", **base))
-            gm = run_ours(ppo.make_config(method="m-wgm", **base))
-            rows.append({"seed": seed, "ours": ours, "sb3": theirs, "m-wgm": gm})
-            print(
-                f"{name} seed {seed}: ours {ours['sps']:.0f} sps, return {ours['final_eval_return']:.1f}; "
-                f"sb3 {theirs['sps']:.0f} sps, return {theirs['final_eval_return']:.1f}; "
-                f"m-wgm {gm['sps']:.0f} sps",
-                flush=True,
-            )
-        ratio = statistics.median(r["ours"]["sps"] / r["sb3"]["sps"] for r in rows)
-        overhead = statistics.median(
-            1 - r["m-wgm"]["sps"] / r["ours"]["sps"] for r in rows
-        )
-        test = no_worse(
-            [r["ours"]["final_eval_return"] for r in rows],
-            [r["sb3"]["final_eval_return"] for r in rows],
-        )
-        entry = {
-            "env_id": env_id,
-            "preset": preset,
-            "steps": steps[name],
-            "sps_ratio_median": ratio,
-            "gm_overhead_median": overhead,
-            "ours_return_mean": float(
-                np.mean([r["ours"]["final_eval_return"] for r in rows])
-            ),
-            "sb3_return_mean": float(
-                np.mean([r["sb3"]["final_eval_return"] for r in rows])
-            ),
-            **test,
-            "runs": [
-                {
-                    "seed": r["seed"],
-                    **{f"{k}_sps": r[k]["sps"] for k in ("ours", "sb3", "m-wgm")},
-                    **{
-                        f"{k}_return": r[k]["final_eval_return"]
-                        for k in ("ours", "sb3", "m-wgm")
-                    },
-                }
-                for r in rows
-            ],
-        }
-        print(
-            f"{name}: ppo_sps_vs_sb3 {ratio:.2f} (median of {len(rows)}), "
-            f"return ours {entry['ours_return_mean']:.1f} vs sb3 {entry['sb3_return_mean']:.1f} "
-            f"(p ours worse {test['p_ours_worse']:.3f}: {'no worse' if test['no_worse'] else 'WORSE'}), "
-            f"gm_overhead {overhead:+.1%}",
-            flush=True,
-        )
-        report["sets"][name] = entry
-        ratios.append(ratio)
-    if "cartpole" in sets and args.cartpole_seeds:
-        reached = 0
-        finals = []
-        for seed in range(1, args.cartpole_seeds + 1):
-            cfg = ppo.make_config(
-                env_id="CartPole-v1",
-                preset="sb3-cartpole",
-                method="wogm",
-                seed=seed,
-                total_timesteps=min(args.cartpole_steps, 100_000),
-                eval_every=10_000,
-            )
-            s = run_ours(cfg)
-            hit = any(r >= 475 for st, r in s["evals"] if st <= 100_000)
-            reached += hit
-            finals.append(s["final_eval_return"])
-        report["cartpole_475"] = {
-            "reached": reached,
-            "of": args.cartpole_seeds,
-            "final_eval_returns": finals,
-        }
-        print(
-            f"cartpole: eval return >= 475 within 100k steps in {reached} of "
-            f"{args.cartpole_seeds} seeds (final evals {', '.join(f'{x:.0f}' for x in finals)})",
-            flush=True,
-        )
-    overall = min(ratios)
-    report["ppo_sps_vs_sb3"] = overall
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(report, f, indent=1)
-    print(f"ppo_sps_vs_sb3={overall:.2f}")
+    torch.set_num_threads(1)
+    ratio = min(compare(s, args.seeds, 4096 if args.quick else steps[s]) for s in sets)
+    print(f"ppo_sps_vs_sb3={ratio:.2f}")
     return 0
