@@ -1,11 +1,9 @@
-"""Small helpers the notebooks share: recording values for the tests,
-checking the `parameters` cell so that a bad value stops with a clear message,
-and rendered frames as an inline GIF.
+"""Helpers the notebooks share: values recorded for the tests, checks of the
+`parameters` cell that stop a bad value with a clear message, frames as a GIF.
 
-`record(name, value)` displays the value under a private MIME type only (no
-text/plain), so JupyterLab shows nothing: the student never sees it.  Papermill
-keeps it in the executed notebook, and `read_records` gets it back, so the
-notebook tests assert on what a notebook actually computed.
+`record(name, value)` displays the value under a private MIME type only, so
+JupyterLab shows nothing; papermill keeps it in the executed notebook, and
+`read_records` gets it back for the tests to assert on.
 """
 
 from __future__ import annotations
@@ -34,25 +32,20 @@ def without_records(nb: dict) -> dict:
     before exporting it to HTML, where they would have no representation."""
     for cell in nb.get("cells", []):
         if "outputs" in cell:
-            cell["outputs"] = [
-                out for out in cell["outputs"] if RECORD_MIME not in out.get("data", {})
-            ]
+            kept = [o for o in cell["outputs"] if RECORD_MIME not in o.get("data", {})]
+            cell["outputs"] = kept
     return nb
 
 
 def read_records(notebook: str | Path | dict) -> dict[str, Any]:
     """All values a notebook recorded, from an executed `.ipynb` (path or dict)."""
-    nb = (
-        notebook
-        if isinstance(notebook, dict)
-        else json.loads(Path(notebook).read_text())
-    )
+    if not isinstance(notebook, dict):
+        notebook = json.loads(Path(notebook).read_text())
     found: dict[str, Any] = {}
-    for cell in nb.get("cells", []):
+    for cell in notebook.get("cells", []):
         for out in cell.get("outputs", []):
-            data = out.get("data", {})
-            if RECORD_MIME in data:
-                value = data[RECORD_MIME]
+            value = out.get("data", {}).get(RECORD_MIME)
+            if value is not None:
                 found.update(json.loads(value) if isinstance(value, str) else value)
     return found
 
@@ -63,30 +56,29 @@ def check_number(
     *,
     low: float | None = None,
     high: float | None = None,
-    low_open: bool = False,
     high_open: bool = False,
     integer: bool = False,
 ) -> None:
-    """Raise ValueError naming `name` unless `value` is a number in the range."""
+    """Raise ValueError naming `name` unless `value` is a number in [low, high]
+    (`high_open`: [low, high); `integer`: a whole number)."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ValueError(f"parameter {name} must be a number, got {value!r}")
     if integer and int(value) != value:
         raise ValueError(f"parameter {name} must be a whole number, got {value!r}")
     if not math.isfinite(value):
         raise ValueError(f"parameter {name} must be finite, got {value!r}")
-    too_low = low is not None and (value <= low if low_open else value < low)
-    too_high = high is not None and (value >= high if high_open else value > high)
-    if too_low or too_high:
-        lo = "-inf" if low is None else f"{low}"
-        hi = "inf" if high is None else f"{high}"
-        interval = f"{'(' if low_open or low is None else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
+    lo = -math.inf if low is None else low
+    hi = math.inf if high is None else high
+    if value < lo or value > hi or (high_open and value == hi):
+        left = "(" if low is None else "["
+        right = ")" if high_open or high is None else "]"
+        interval = f"{left}{lo}, {hi}{right}"
         raise ValueError(f"parameter {name} must be in {interval}, got {value!r}")
 
 
 def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> None:
     """Raise ValueError naming `name` unless `value` is one of `allowed`."""
-    allowed = list(allowed)
-    if value not in allowed:
+    if value not in (allowed := list(allowed)):
         raise ValueError(f"parameter {name} must be one of {allowed}, got {value!r}")
 
 
@@ -102,20 +94,10 @@ def show(fig: Any) -> None:
 
 def frames_to_gif(frames: Sequence[Any], fps: int = 20) -> bytes:
     """Frames (H×W×3 uint8 arrays) as an animated GIF, for inline display
-    (Pillow: no ffmpeg needed)."""
-    import io
-
+    (no ffmpeg needed)."""
+    import imageio.v3 as iio
     import numpy as np
-    from PIL import Image
 
-    images = [Image.fromarray(np.asarray(f, np.uint8)) for f in frames]
-    buffer = io.BytesIO()
-    images[0].save(
-        buffer,
-        format="GIF",
-        save_all=True,
-        append_images=images[1:],
-        duration=int(1000 / fps),
-        loop=0,
-    )
-    return buffer.getvalue()
+    frames = [np.asarray(f, np.uint8) for f in frames]
+    gif = dict(extension=".gif", duration=1000 // fps, loop=0)
+    return iio.imwrite("<bytes>", frames, **gif)
