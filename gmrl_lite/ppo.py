@@ -38,8 +38,9 @@ from gmrl_lite.optim import GMAdam
 from gmrl_lite.ppo_records import evaluate, load_agent, render_episode, save_run  # noqa: F401
 
 MUJOCO_ENVS = ("InvertedDoublePendulum-v5", "HalfCheetah-v5", "Ant-v5", "Humanoid-v5")
-ATARI_ENVS = tuple(f"ALE/{g}-v5" for g in ("BattleZone", "Frostbite", "Gopher", "Kangaroo",
-    "TimePilot", "Zaxxon", "MontezumaRevenge", "Pitfall", "Skiing", "Solaris"))  # fmt: skip
+ATARI_GAMES = "BattleZone Frostbite Gopher Kangaroo TimePilot Zaxxon"
+HARD_GAMES = "MontezumaRevenge Pitfall Skiing Solaris"
+ATARI_ENVS = tuple(f"ALE/{g}-v5" for g in f"{ATARI_GAMES} {HARD_GAMES}".split())
 """The paper's ten Atari games: six random ones, then four hard-exploration ones."""
 COURSE_ENVS = ("CartPole-v1", *MUJOCO_ENVS, *ATARI_ENVS)
 GM_METHODS = ("wogm", "m-wgm", "am-wgm")
@@ -48,6 +49,36 @@ PRESETS = tomllib.loads(Path(__file__).with_name("ppo_presets.toml").read_text()
 """The published hyperparameter sets, per name (the data: ppo_presets.toml)."""
 AUTO_PRESETS: dict[str, str] = PRESETS.pop("auto")
 """preset="auto": the preset of an env whose entry point contains the key."""
+
+
+PRESET_NAMES = ["auto", "none", *PRESETS]
+CLIP_MODES = ["auto", "on", "off"]
+ALLOWED: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "an integer >= 1": (
+        lambda x: config.is_count(x, 1),
+        "total_timesteps num_envs num_steps update_epochs minibatch_size hidden"
+        " layers eval_episodes frameskip",
+    ),
+    "an integer >= 0": (config.is_count, "eval_every eta_start seed"),
+    "a finite number > 0": (
+        lambda x: config.is_number(x, 0) and x > 0,
+        "learning_rate clip_coef max_grad_norm clip_obs clip_reward obs_scale adam_eps",
+    ),
+    "a number in [0, 1]": (
+        lambda x: config.is_number(x, 0, 1),
+        "gamma gae_lambda repeat_action_probability",
+    ),
+    "a finite number >= 0": (lambda x: config.is_number(x, 0), "ent_coef vf_coef"),
+    "a number > 0 or None": (
+        lambda x: x is None or config.is_number(x, 1e-300),
+        "target_kl",
+    ),
+    "an integer >= 1 or None": (
+        lambda x: x is None or config.is_count(x, 1),
+        "max_episode_steps",
+    ),
+}
+"""What each numeric setting allows (with the names it applies to)."""
 
 
 @dataclasses.dataclass
@@ -136,25 +167,13 @@ class Config(config.GMConfig):
     """override the env's time limit (None: the registered one)"""
 
     def __post_init__(self) -> None:
-        v, presets = self.__dict__, ["auto", "none", *PRESETS]
-        counts = dict(total_timesteps=1, num_envs=1, num_steps=1, update_epochs=1,
-                      minibatch_size=1, hidden=1, layers=1, eval_episodes=1,
-                      frameskip=1, eval_every=0, eta_start=0, seed=0)  # fmt: skip
-        positive = ("learning_rate", "clip_coef", "max_grad_norm", "clip_obs",
-                    "clip_reward", "obs_scale", "adam_eps")  # fmt: skip
-        unit, nonnegative = ("gamma", "gae_lambda", "repeat_action_probability"), ("ent_coef", "vf_coef")  # fmt: skip
-        config.require(self, {
-            "preset": (self.preset in presets, f"one of {presets}"),
-            "global_clip": (self.global_clip in ("auto", "on", "off"), "one of [auto, on, off]"),
-            **{k: (config.is_count(v[k], lo), f"an integer >= {lo}") for k, lo in counts.items()},
-            **{k: (config.is_number(v[k], 0) and v[k] > 0, "a finite number > 0") for k in positive},
-            **{k: (config.is_number(v[k], 0, 1), "a number in [0, 1]") for k in unit},
-            **{k: (config.is_number(v[k], 0), "a finite number >= 0") for k in nonnegative},
-            "target_kl": (v["target_kl"] is None or config.is_number(v["target_kl"], 1e-300),
-                          "a number > 0 or None"),
-            "max_episode_steps": (v["max_episode_steps"] is None or config.is_count(
-                v["max_episode_steps"], 1), "an integer >= 1 or None"),
-        })  # fmt: skip
+        rules = {
+            "preset": (self.preset in PRESET_NAMES, f"one of {PRESET_NAMES}"),
+            "global_clip": (self.global_clip in CLIP_MODES, f"one of {CLIP_MODES}"),
+        }
+        for allowed, (ok, names) in ALLOWED.items():
+            rules |= {k: (ok(getattr(self, k)), allowed) for k in names.split()}
+        config.require(self, rules)
         super().__post_init__()  # the GM settings: GMAdam's checks
         check_env_id(self.env_id, COURSE_ENVS)
 
@@ -177,7 +196,9 @@ def make_config(**overrides: Any) -> Config:
     `overrides` (explicit values always win)."""
     names = {f.name for f in dataclasses.fields(Config)}
     if unknown := sorted(set(overrides) - names):
-        raise ValueError(f"unknown setting {unknown[0]!r}; settings are {sorted(names)}")  # fmt: skip
+        raise ValueError(
+            f"unknown setting {unknown[0]!r}; settings are {sorted(names)}"
+        )
     preset = overrides.get("preset", "auto")
     if preset == "auto":
         check_env_id(env_id := overrides.get("env_id", Config.env_id), COURSE_ENVS)
@@ -206,8 +227,11 @@ def make_envs(
     `obs_rms`, frozen (evaluation)."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless MuJoCo, set before its import
     if cfg.env_id.startswith("ALE/"):  # the RAM, frame skip and sticky actions
-        kwargs.update(obs_type="ram", frameskip=cfg.frameskip,
-                      repeat_action_probability=cfg.repeat_action_probability)  # fmt: skip
+        kwargs.update(
+            obs_type="ram",
+            frameskip=cfg.frameskip,
+            repeat_action_probability=cfg.repeat_action_probability,
+        )
     if cfg.max_episode_steps is not None:
         kwargs["max_episode_steps"] = cfg.max_episode_steps
     if cfg.env_id.startswith("CartPole"):
@@ -232,7 +256,9 @@ def make_envs(
         envs = wrappers.NormalizeObservation(envs)
         envs.update_running_mean = obs_rms is None
         envs.obs_rms = obs_rms = obs_rms or RMS(shape=space.shape)  # float64
-        envs = wrappers.TransformObservation(envs, lambda o: np.clip(o, -cfg.clip_obs, cfg.clip_obs))  # fmt: skip
+        envs = wrappers.TransformObservation(
+            envs, lambda o: np.clip(o, -cfg.clip_obs, cfg.clip_obs)
+        )
     return envs, obs_rms
 
 
@@ -242,10 +268,14 @@ class MLP(nn.Sequential):
 
     def __init__(self, sizes: list[int], head_gain: float, ortho: bool) -> None:
         pairs = zip(sizes, sizes[1:], strict=False)
-        super().__init__(*[m for a, b in pairs for m in (nn.Linear(a, b), nn.Tanh())][:-1])  # fmt: skip
+        super().__init__(
+            *[m for a, b in pairs for m in (nn.Linear(a, b), nn.Tanh())][:-1]
+        )
         self.linears = list(self)[::2]
         for m in self.linears if ortho else []:
-            nn.init.orthogonal_(m.weight, head_gain if m is self.linears[-1] else 2**0.5)  # fmt: skip
+            nn.init.orthogonal_(
+                m.weight, head_gain if m is self.linears[-1] else 2**0.5
+            )
             nn.init.zeros_(m.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -257,8 +287,16 @@ class MLP(nn.Sequential):
 class Agent(nn.Module):
     """Separate actor and critic MLPs; a Categorical or diagonal Gaussian policy."""
 
-    def __init__(self, obs_dim: int, act_dim: int, continuous: bool, hidden: int = 64,
-                 layers: int = 2, ortho_init: bool = True, log_std_init: float = 0.0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        continuous: bool,
+        hidden: int = 64,
+        layers: int = 2,
+        ortho_init: bool = True,
+        log_std_init: float = 0.0,
+    ) -> None:
         super().__init__()
         self.continuous, body = continuous, [obs_dim] + [hidden] * layers
         self.critic = MLP([*body, 1], 1.0, ortho_init)
@@ -294,13 +332,22 @@ def make_agent(cfg: Config, envs: VectorEnv) -> Agent:
         raise ValueError(f"{cfg.env_id}: PPO here needs Box or Discrete actions")
     act_dim = int(np.prod(space.shape)) if isinstance(space, box) else int(space.n)
     obs_dim = int(np.prod(envs.single_observation_space.shape))
-    return Agent(obs_dim, act_dim, isinstance(space, box), cfg.hidden, cfg.layers,
-                 cfg.ortho_init, cfg.log_std_init)  # fmt: skip
+    sizes = {k: getattr(cfg, k) for k in ("hidden", "layers", "ortho_init")}
+    return Agent(
+        obs_dim, act_dim, isinstance(space, box), **sizes, log_std_init=cfg.log_std_init
+    )
 
 
-def compute_gae(rewards: np.ndarray, values: np.ndarray, next_value: np.ndarray,
-                terminated: np.ndarray, done: np.ndarray, valid: np.ndarray,
-                gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def compute_gae(
+    rewards: np.ndarray,
+    values: np.ndarray,
+    next_value: np.ndarray,
+    terminated: np.ndarray,
+    done: np.ndarray,
+    valid: np.ndarray,
+    gamma: float,
+    lam: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """GAE of a (T, N) rollout with next-step autoreset: (advantages, returns).
     Step t bootstraps from V(obs stored at t+1): an ended episode's final obs,
     kept for a truncation, cut by `terminated`.  The recursion stops at every
@@ -323,7 +370,9 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.envs, self.obs_rms = make_envs(cfg, cfg.num_envs)
         self.agent = make_agent(cfg, self.envs)
-        self.optimizer = GMAdam(list(self.agent.named_parameters()), **cfg.optimizer_kwargs())  # fmt: skip
+        self.optimizer = GMAdam(
+            list(self.agent.named_parameters()), **cfg.optimizer_kwargs()
+        )
         self.metrics, self.evals = [], []  # dicts: a row per iteration, per evaluation
         self.episodes: list[tuple[int, float, int]] = []  # (step, return, length)
         self.last_rollout: dict[str, np.ndarray] = {}
@@ -350,7 +399,8 @@ class Trainer:
             for t in range(T):  # -- rollout
                 obs[t], valid[t] = next_obs, next_valid
                 with torch.inference_mode():
-                    dist, values[t] = agent.get_dist(next_obs), agent.get_value(next_obs)  # fmt: skip
+                    dist = agent.get_dist(next_obs)
+                    values[t] = agent.get_value(next_obs)
                     actions[t] = action = dist.sample()
                     logps[t] = dist.log_prob(action)
                 o, r, te, tr, _ = envs.step(action.numpy())
@@ -359,7 +409,9 @@ class Trainer:
                 ep_ret, ep_len = ep_ret + r, ep_len + next_valid
                 for i in np.flatnonzero(d & next_valid):
                     finished.append(float(ep_ret[i]))
-                    self.episodes.append((step + (t + 1) * N, finished[-1], int(ep_len[i])))  # fmt: skip
+                    self.episodes.append(
+                        (step + (t + 1) * N, finished[-1], int(ep_len[i]))
+                    )
                 ep_ret[d], ep_len[d] = 0.0, 0
                 r = np.sign(r) if cfg.sign_reward else r
                 if cfg.norm_reward:  # as SB3's VecNormalize, without the reset steps
@@ -367,14 +419,17 @@ class Trainer:
                     if next_valid.any():
                         ret_rms.update(ret[next_valid])
                     ret[d] = 0.0
-                    r = np.clip(r / np.sqrt(ret_rms.var + 1e-8), -cfg.clip_reward, cfg.clip_reward)  # fmt: skip
+                    r = r / np.sqrt(ret_rms.var + 1e-8)
+                    r = np.clip(r, -cfg.clip_reward, cfg.clip_reward)
                 rew[t], term[t], done[t], next_valid = r, te, d, ~d
                 next_obs = torch.from_numpy(o)
             step += T * N
             with torch.no_grad():  # -- advantage
                 next_value = agent.get_value(next_obs).numpy()
             lam = cfg.gae_lambda if cfg.gae else 1.0
-            adv, ret_ = compute_gae(rew, values.numpy(), next_value, term, done, valid, cfg.gamma, lam)  # fmt: skip
+            adv, ret_ = compute_gae(
+                rew, values.numpy(), next_value, term, done, valid, cfg.gamma, lam
+            )
             self.last_rollout = dict(valid=valid, done=done, adv=adv, ret=ret_)
             idx = np.flatnonzero(valid.reshape(-1))
             batch = [x.flatten(0, 1)[idx] for x in (obs, actions, logps, values)]
@@ -383,7 +438,9 @@ class Trainer:
             for _epoch in range(cfg.update_epochs):  # -- update
                 perm, kl_sum, kl_n = torch.randperm(len(idx)), torch.zeros(()), 0
                 minibatches = [x[perm].split(cfg.minibatch_size) for x in batch]
-                for b_obs, b_act, b_logp, b_val, b_adv, b_ret in zip(*minibatches, strict=True):  # fmt: skip
+                for b_obs, b_act, b_logp, b_val, b_adv, b_ret in zip(
+                    *minibatches, strict=True
+                ):
                     dist, value = agent.get_dist(b_obs), agent.get_value(b_obs)
                     log_ratio = dist.log_prob(b_act) - b_logp
                     ratio = log_ratio.exp()
@@ -391,17 +448,20 @@ class Trainer:
                         b_adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8)
                     pg_loss = -b_adv * ratio
                     if cfg.clip_surrogate:
-                        pg_loss = torch.max(pg_loss, -b_adv * ratio.clamp(1 - clip, 1 + clip))  # fmt: skip
+                        pg_loss = torch.max(
+                            pg_loss, -b_adv * ratio.clamp(1 - clip, 1 + clip)
+                        )
                     v_loss = (value - b_ret).square()
                     if cfg.clip_vloss:
                         v_clipped = b_val + (value - b_val).clamp(-clip, clip)
                         v_loss = torch.max(v_loss, (v_clipped - b_ret).square())
                     pg_loss, v_loss = pg_loss.mean(), v_loss.mean()
-                    bonus = cfg.ent_coef * dist.entropy().mean() if cfg.ent_coef else 0.0  # fmt: skip
+                    entropy = dist.entropy().mean() if cfg.ent_coef else 0.0
+                    loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
                     opt.zero_grad(set_to_none=True)
-                    (pg_loss - bonus + cfg.vf_coef * v_loss).backward()
+                    loss.backward()
                     if cfg.uses_global_clip:
-                        grad_norm = nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)  # fmt: skip
+                        grad_norm = nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
                     opt.step()
                     with torch.no_grad():
                         kl_sum += ((ratio - 1) - log_ratio).mean()
@@ -415,20 +475,38 @@ class Trainer:
             window = [e[1] for e in self.episodes[-100:]]  # -- logging: the paper's
             best = max(best, float(np.mean(window))) if window else best
             seconds = time.perf_counter() - start - self.eval_seconds
-            self.metrics.append({
-                "iteration": iteration, "global_step": step, "time": seconds,
-                "sps": step / seconds, "episodes": len(finished),
-                "episode_return": mean(finished), "avg_return": mean(window),
-                "mean_reward": raw_reward / n, "valid_fraction": len(idx) / (T * N),
-                "lr": lr, "clip_coef": clip, "pg_loss": pg_loss.item(),
-                "v_loss": v_loss.item(), "entropy": dist.entropy().mean().item(),
-                "approx_kl": kl, "clipfrac": float(clipfracs) / max(updates, 1),
-                "grad_norm": float(grad_norm), "updates": updates})  # fmt: skip
+            self.metrics.append(
+                {
+                    "iteration": iteration,
+                    "global_step": step,
+                    "time": seconds,
+                    "sps": step / seconds,
+                    "episodes": len(finished),
+                    "episode_return": mean(finished),
+                    "avg_return": mean(window),
+                    "mean_reward": raw_reward / n,
+                    "valid_fraction": len(idx) / (T * N),
+                    "lr": lr,
+                    "clip_coef": clip,
+                    "pg_loss": pg_loss.item(),
+                    "v_loss": v_loss.item(),
+                    "entropy": dist.entropy().mean().item(),
+                    "approx_kl": kl,
+                    "clipfrac": float(clipfracs) / max(updates, 1),
+                    "grad_norm": float(grad_norm),
+                    "updates": updates,
+                }
+            )
             if cfg.method != "wogm":  # λ, the shares of M_ζ (by size), Σ|update|
                 m = opt.measurements()
                 size = sum(la["numel"] for la in m["layers"])
-                share = {k: sum(la[k] * la["numel"] for la in m["layers"]) / size for k in ("active_momentum", "mean_momentum")}  # fmt: skip
-                self.metrics[-1].update(lam=m["lam"], **share, update_abs_sum=m["update_abs_sum"])  # fmt: skip
+                share = {
+                    k: sum(la[k] * la["numel"] for la in m["layers"]) / size
+                    for k in ("active_momentum", "mean_momentum")
+                }
+                self.metrics[-1].update(
+                    lam=m["lam"], **share, update_abs_sum=m["update_abs_sum"]
+                )
             if cfg.eval_every and step >= next_eval:
                 self.evaluate(step)
                 next_eval += cfg.eval_every * (1 + (step - next_eval) // cfg.eval_every)
@@ -437,29 +515,40 @@ class Trainer:
         train_seconds = time.perf_counter() - start - self.eval_seconds
         final = self.evaluate(step)
         envs.close()
+        names = {k: getattr(cfg, k) for k in ("env_id", "method", "seed", "preset")}
         return {
-            "env_id": cfg.env_id, "method": cfg.method, "seed": cfg.seed, "preset": cfg.preset,
-            "steps": step, "iterations": cfg.num_iterations,
-            "wall_seconds": time.perf_counter() - start, "train_seconds": train_seconds,
-            "sps": step / train_seconds, "max_avg_return": best if self.episodes else None,
+            **names,
+            "steps": step,
+            "iterations": cfg.num_iterations,
+            "wall_seconds": time.perf_counter() - start,
+            "train_seconds": train_seconds,
+            "sps": step / train_seconds,
+            "max_avg_return": best if self.episodes else None,
             "final_avg_return": float(np.mean(window)) if window else None,
-            "final_eval_return": final["eval_return"], "final_eval_std": final["eval_std"],
+            "final_eval_return": final["eval_return"],
+            "final_eval_std": final["eval_std"],
             "best_eval_return": max(e["eval_return"] for e in self.evals),
-            "training_episodes": len(self.episodes), "final_lam": opt.run_state()["lam"],
-        }  # fmt: skip
+            "training_episodes": len(self.episodes),
+            "final_lam": opt.run_state()["lam"],
+        }
 
     def evaluate(self, step: int) -> dict[str, Any]:
         """Evaluate now, into `evals` (its time is kept out of steps per second)."""
         t0, cfg = time.perf_counter(), self.cfg
-        r = evaluate(self.agent, cfg, self.obs_rms, cfg.eval_episodes, 10_000 + cfg.seed)  # fmt: skip
-        self.evals.append({"global_step": step, "eval_return": float(np.mean(r)),
-                           "eval_std": float(np.std(r)), "episodes": len(r)})  # fmt: skip
+        r = evaluate(
+            self.agent, cfg, self.obs_rms, cfg.eval_episodes, 10_000 + cfg.seed
+        )
+        row = {"global_step": step, "eval_return": float(np.mean(r))}
+        self.evals.append({**row, "eval_std": float(np.std(r)), "episodes": len(r)})
         self.eval_seconds += time.perf_counter() - t0
         return self.evals[-1]
 
 
-def run(cfg: Config, out: str | Path | None = None,
-        progress: bool | Callable[[dict], Any] | None = None) -> dict[str, Any]:  # fmt: skip
+def run(
+    cfg: Config,
+    out: str | Path | None = None,
+    progress: bool | Callable[[dict], Any] | None = None,
+) -> dict[str, Any]:
     """Train one run; with `out`, write its run folder (`ppo_records`).  The
     summary is returned with the iterations' `metrics` and the `evals`.
     `progress`: a callable called with each iteration's row, or True for a
@@ -467,9 +556,14 @@ def run(cfg: Config, out: str | Path | None = None,
     if progress is True:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=cfg.num_iterations, desc=f"{cfg.method} {cfg.env_id}", unit="it")  # fmt: skip
-        progress = lambda row: bar.set_postfix(avg_return=row["avg_return"], refresh=False) or bar.update()  # noqa: E731  # fmt: skip
-    summary = (trainer := Trainer(cfg, progress=progress or None)).train()
+        bar = tqdm(total=cfg.num_iterations, desc=f"{cfg.method} {cfg.env_id}")
+
+        def progress(row: dict) -> None:
+            bar.set_postfix(avg_return=row["avg_return"], refresh=False)
+            bar.update()
+
+    trainer = Trainer(cfg, progress=progress or None)
+    summary = trainer.train()
     if out is not None:
         save_run(trainer, summary, out)
     return {**summary, "metrics": trainer.metrics, "evals": trainer.evals}
@@ -477,7 +571,9 @@ def run(cfg: Config, out: str | Path | None = None,
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m gmrl_lite train ENV_ID ...`: train one run into a run folder."""
-    parser = argparse.ArgumentParser("python -m gmrl_lite train", description="Train PPO, with or without GM.")  # fmt: skip
+    parser = argparse.ArgumentParser(
+        "python -m gmrl_lite train", description="Train PPO, with or without GM."
+    )
     parser.add_argument("env_id", help=f"a Gymnasium id such as {COURSE_ENVS[1]}")
     config.add_arguments(parser, Config, skip=("env_id",), unset=True)  # else: preset's
     add = parser.add_argument
@@ -490,11 +586,13 @@ def main(argv: list[str] | None = None) -> int:
         cfg = make_config(**{k: v for k, v in vars(args).items() if k in fields})
     except ValueError as err:
         parser.error(str(err))
-    out = args.out or Path("runs", cfg.env_id.replace("/", "_"), f"{cfg.method}-s{cfg.seed}")  # fmt: skip
+    out = args.out or Path(
+        "runs", cfg.env_id.replace("/", "_"), f"{cfg.method}-s{cfg.seed}"
+    )
     if (out / "summary.json").exists() and not args.force:
         parser.error(f"{out} holds a finished run; pass --force to overwrite it")
 
     summary = run(cfg, out, progress=not args.quiet)
-    keys = ("env_id", "method", "seed", "steps", "sps", "max_avg_return", "final_eval_return")  # fmt: skip
+    keys = "env_id method seed steps sps max_avg_return final_eval_return".split()
     print(json.dumps({k: summary[k] for k in keys}), f"wrote {out}", sep="\n")
     return 0
