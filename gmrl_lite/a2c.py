@@ -129,25 +129,50 @@ class A2CConfig(GMConfig):
     def __post_init__(self) -> None:
         self.block = (self.seed,) if self.block is None else tuple(self.block)
         self.body, self.head = tuple(self.body), tuple(self.head)
-        counts = ("episodes", "num_envs", "test_num_envs", "n_steps", "eta_repeat",
-                  "layer_stats_every")  # fmt: skip
+        counts = (
+            "episodes",
+            "num_envs",
+            "test_num_envs",
+            "n_steps",
+            "eta_repeat",
+            "layer_stats_every",
+        )
         block = all(is_count(s) for s in self.block) and self.seed in self.block
-        require(self, {
-            **{k: (is_count(getattr(self, k), 1), "an integer >= 1") for k in counts},
-            **{k: (is_count(getattr(self, k)), "an integer >= 0")
-               for k in ("test_episodes", "seed")},
-            "block": (block and len(set(self.block)) == len(self.block),
-                      "distinct seeds >= 0 that include seed"),
-            **{k: (bool(getattr(self, k)) and all(is_count(n, 1) for n in getattr(self, k)),
-                   "a non-empty tuple of layer sizes >= 1") for k in ("body", "head")},
-            "gamma": (0 <= self.gamma <= 1, "in [0, 1]"),
-            "lr": (self.lr is None or self.lr > 0, "a number > 0 or None"),
-            "train_start": (self.train_start in ("empty", "random"), "empty or random"),
-            "explore": (0 <= self.explore < 1, "in [0, 1)"),
-            "reward_scale": (self.reward_scale > 0, "a number > 0"),
-            "value_coef": (self.value_coef >= 0, "a number >= 0"),
-            "entropy_coef": (self.entropy_coef >= 0, "a number >= 0"),
-        })  # fmt: skip
+        require(
+            self,
+            {
+                **{
+                    k: (is_count(getattr(self, k), 1), "an integer >= 1")
+                    for k in counts
+                },
+                **{
+                    k: (is_count(getattr(self, k)), "an integer >= 0")
+                    for k in ("test_episodes", "seed")
+                },
+                "block": (
+                    block and len(set(self.block)) == len(self.block),
+                    "distinct seeds >= 0 that include seed",
+                ),
+                **{
+                    k: (
+                        bool(getattr(self, k))
+                        and all(is_count(n, 1) for n in getattr(self, k)),
+                        "a non-empty tuple of layer sizes >= 1",
+                    )
+                    for k in ("body", "head")
+                },
+                "gamma": (0 <= self.gamma <= 1, "in [0, 1]"),
+                "lr": (self.lr is None or self.lr > 0, "a number > 0 or None"),
+                "train_start": (
+                    self.train_start in ("empty", "random"),
+                    "empty or random",
+                ),
+                "explore": (0 <= self.explore < 1, "in [0, 1)"),
+                "reward_scale": (self.reward_scale > 0, "a number > 0"),
+                "value_coef": (self.value_coef >= 0, "a number >= 0"),
+                "entropy_coef": (self.entropy_coef >= 0, "a number >= 0"),
+            },
+        )
         super().__post_init__()  # the GM settings: GMAdam's checks
 
     def optimizer_kwargs(self) -> dict[str, Any]:
@@ -418,8 +443,9 @@ def main(argv: list[str] | None = None) -> int:
     import sys
     import time
 
-    parser = argparse.ArgumentParser(prog="python -m gmrl_lite train robot-cell",
-                                     description=__doc__.split("\n")[0])  # fmt: skip
+    parser = argparse.ArgumentParser(
+        prog="python -m gmrl_lite train robot-cell", description=__doc__.split("\n")[0]
+    )
     add_arguments(parser, A2CConfig, skip=("block",))
     add = parser.add_argument
     add("--seeds", help="train these seeds at once, e.g. 0-9: OUT/seed-K per run")

@@ -22,10 +22,22 @@ from gmrl_lite.config import provenance, to_bytes, write_atomic, write_json, wri
 
 ROBOTS = ("scara", "six_axis")
 EPISODE_COLUMNS = (
-    "phase", "episode", "start_wp1", "start_wp2", "steps", "reward_scara",
-    "reward_six_axis", "wp1", "wp2", "wp_scara", "wp_six_axis", "locked",
-    "success", "lam_scara", "lam_six_axis",
-)  # fmt: skip
+    "phase",
+    "episode",
+    "start_wp1",
+    "start_wp2",
+    "steps",
+    "reward_scara",
+    "reward_six_axis",
+    "wp1",
+    "wp2",
+    "wp_scara",
+    "wp_six_axis",
+    "locked",
+    "success",
+    "lam_scara",
+    "lam_six_axis",
+)
 
 
 @dataclass
@@ -72,12 +84,21 @@ class EpisodeLog:
         success = (delivered >= self.target).all(1)
         if len(js):
             lam = np.array([st["lam"] for st in self.opt.param_groups[0]["gm_state"]])
-            self.chunks.append(dict(
-                run=runs, phase=np.full(len(js), phase), episode=index, start=start,
-                steps=info["steps"][js], reward=reward, delivered=delivered,
-                by_robot=info["delivered_by_robot"][js], locked=info["locked"][js],
-                success=success, lam=lam.reshape(-1, 2)[runs],
-            ))  # fmt: skip
+            self.chunks.append(
+                dict(
+                    run=runs,
+                    phase=np.full(len(js), phase),
+                    episode=index,
+                    start=start,
+                    steps=info["steps"][js],
+                    reward=reward,
+                    delivered=delivered,
+                    by_robot=info["delivered_by_robot"][js],
+                    locked=info["locked"][js],
+                    success=success,
+                    lam=lam.reshape(-1, 2)[runs],
+                )
+            )
             if self.report is not None:
                 self.report(len(js))
             self.bar.update(len(js))
@@ -115,27 +136,42 @@ class EpisodeLog:
         names = list(networks[0])
         out = []
         for s, episodes in enumerate(self.tables()):
-            out.append(RunResult(
-                configs[s],
-                episodes,
-                update_table([u for u in self.updates if u[2] == s]),
-                layer_table([row for row in self.layer_rows if row[2] == s], names),
-                {**summarize(episodes, optimum), **schedule_figures(
-                    episodes, episode_updates(update_table(
-                        [u for u in self.updates if u[2] == s])),
-                    configs[s].eta_repeat, configs[s].episodes)},
-                dict(self.opt.run_state(2 * s)),
-                {robot: {k: w[i] for k, w in networks[s].items()}
-                 for i, robot in enumerate(ROBOTS)},
-            ))  # fmt: skip
+            out.append(
+                RunResult(
+                    configs[s],
+                    episodes,
+                    update_table([u for u in self.updates if u[2] == s]),
+                    layer_table([row for row in self.layer_rows if row[2] == s], names),
+                    {
+                        **summarize(episodes, optimum),
+                        **schedule_figures(
+                            episodes,
+                            episode_updates(
+                                update_table([u for u in self.updates if u[2] == s])
+                            ),
+                            configs[s].eta_repeat,
+                            configs[s].episodes,
+                        ),
+                    },
+                    dict(self.opt.run_state(2 * s)),
+                    {
+                        robot: {k: w[i] for k, w in networks[s].items()}
+                        for i, robot in enumerate(ROBOTS)
+                    },
+                )
+            )
         return out
 
     def tables(self) -> list[pd.DataFrame]:
         """One episodes table per run (EPISODE_COLUMNS), in time order."""
         cat = {k: np.concatenate([ch[k] for ch in self.chunks]) for k in self.chunks[0]}
-        pairs = {"start": ("start_wp1", "start_wp2"), "reward": ("reward_scara", "reward_six_axis"),
-                 "delivered": ("wp1", "wp2"), "by_robot": ("wp_scara", "wp_six_axis"),
-                 "lam": ("lam_scara", "lam_six_axis")}  # fmt: skip
+        pairs = {
+            "start": ("start_wp1", "start_wp2"),
+            "reward": ("reward_scara", "reward_six_axis"),
+            "delivered": ("wp1", "wp2"),
+            "by_robot": ("wp_scara", "wp_six_axis"),
+            "lam": ("lam_scara", "lam_six_axis"),
+        }
         columns = {}
         for k, v in cat.items():
             for i, name in enumerate(pairs.get(k, ())):
@@ -168,12 +204,14 @@ def number_episodes(
 def update_table(rows: list[tuple]) -> pd.DataFrame:
     """One row per update and robot: episodes done, Σ|M∘u| of the step."""
     a = np.array([(u, e, x, y) for u, e, _, x, y in rows]).reshape(-1, 4)
-    return pd.DataFrame({
-        "update": np.repeat(a[:, 0], 2).astype(np.int64),
-        "episode": np.repeat(a[:, 1], 2).astype(np.int64),
-        "robot": np.tile(np.array(ROBOTS), len(a)),
-        "update_abs_sum": a[:, 2:].reshape(-1),
-    })  # fmt: skip
+    return pd.DataFrame(
+        {
+            "update": np.repeat(a[:, 0], 2).astype(np.int64),
+            "episode": np.repeat(a[:, 1], 2).astype(np.int64),
+            "robot": np.tile(np.array(ROBOTS), len(a)),
+            "update_abs_sum": a[:, 2:].reshape(-1),
+        }
+    )
 
 
 def layer_table(rows: list[tuple], names: list[str]) -> pd.DataFrame:
@@ -323,9 +361,15 @@ def compact_episodes(episodes: pd.DataFrame) -> pd.DataFrame:
     ep = episodes.astype(
         {c: "int16" for c in EPISODE_COLUMNS[2:5] + EPISODE_COLUMNS[7:11]}
     )
-    ep = ep.astype({"episode": "int32", "reward_scara": "float32",
-                    "reward_six_axis": "float32", "lam_scara": "float32",
-                    "lam_six_axis": "float32"})  # fmt: skip
+    ep = ep.astype(
+        {
+            "episode": "int32",
+            "reward_scara": "float32",
+            "reward_six_axis": "float32",
+            "lam_scara": "float32",
+            "lam_six_axis": "float32",
+        }
+    )
     if ep.reward_six_axis.equals(ep.reward_scara):
         ep = ep.drop(columns="reward_six_axis")
     return ep
@@ -374,8 +418,14 @@ def compact(result: RunResult, bin_episodes: int = 50) -> dict[str, pd.DataFrame
 def compact_layers(layers: pd.DataFrame) -> pd.DataFrame:
     """The layer table in small types: the shares (in [0, 1]) as float16
     (three digits), Σ|M∘u| as float32 (it spans 1e-42 to 1e3)."""
-    return layers.astype({"active_mask": "float16", "mean_momentum": "float16",
-                          "active_neuron_share": "float16", "update_abs_sum": "float32"})  # fmt: skip
+    return layers.astype(
+        {
+            "active_mask": "float16",
+            "mean_momentum": "float16",
+            "active_neuron_share": "float16",
+            "update_abs_sum": "float32",
+        }
+    )
 
 
 def write_tables(result: RunResult, out: Path) -> None:
@@ -394,8 +444,10 @@ def save(
     write_tables(result, out)
     write_json(out / "config.json", dataclasses.asdict(result.config))
     write_atomic(out / "networks.pt", to_bytes(result.networks))
-    write_json(out / "summary.json",
-               {**result.summary, "seconds": seconds, "provenance": provenance(command)})  # fmt: skip
+    write_json(
+        out / "summary.json",
+        {**result.summary, "seconds": seconds, "provenance": provenance(command)},
+    )
 
 
 def round_figures(rows: list[dict[str, Any]], digits: int = 6) -> list[dict[str, Any]]:
@@ -431,8 +483,11 @@ def compact_run(runs: Path, key: str) -> bool:
             raise ValueError(f"{folder}: coarse updates but no figures in {path.name}")
         episodes = read_table(folder, "episodes", EMPTY_START)
         config = data["config"]
-        summary.update(schedule_figures(
-            episodes, updates, config["eta_repeat"], config["episodes"]))  # fmt: skip
+        summary.update(
+            schedule_figures(
+                episodes, updates, config["eta_repeat"], config["episodes"]
+            )
+        )
         changed = True
     curve = round_figures(data.get("curve", []))
     if curve != data.get("curve", []):

@@ -134,8 +134,14 @@ def by_setting(
 def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
     """Per setting, over seeds: IQM and 95 % bootstrap CI of the headline
     figures (`converged`: a lower bound where runs never converged)."""
-    figures = ("converged", "train_first_success_episode", "test_success_rate",
-               "test_reward_scara", "test_task_time_median", "test_wp_per_episode")  # fmt: skip
+    figures = (
+        "converged",
+        "train_first_success_episode",
+        "test_success_rate",
+        "test_reward_scara",
+        "test_task_time_median",
+        "test_wp_per_episode",
+    )
     rows = []
     for name, group in by_setting(summary, episodes_limit).items():
         row: dict[str, object] = {"setting": name, "seeds": len(group)}
@@ -162,12 +168,18 @@ def compare(
     lo, hi = difference_ci(x, y)
     sign = 1 if higher else -1
     return {
-        "claim": claim, "a": a, "b": b, "figure": col,
-        "difference": float(x.mean() - y.mean()), "ci_low": lo, "ci_high": hi,
+        "claim": claim,
+        "a": a,
+        "b": b,
+        "figure": col,
+        "difference": float(x.mean() - y.mean()),
+        "ci_low": lo,
+        "ci_high": hi,
         "p_improvement": probability_of_improvement(sign * x, sign * y),
         "verdict": verdict(lo, hi, better_is_higher=higher)
-        if min(len(x), len(y)) >= 2 else "too few seeds",
-    }  # fmt: skip
+        if min(len(x), len(y)) >= 2
+        else "too few seeds",
+    }
 
 
 def claims(summary: pd.DataFrame | dict[str, pd.DataFrame]) -> pd.DataFrame:
@@ -276,33 +288,48 @@ def markdown(root: Path = DEFAULT_OUT) -> str:
 CONFOUNDS_SPEC = ROOT / "sweeps" / "robot_cell_confounds.toml"
 CONFOUNDS_OUT = ROOT / "data" / "robot_cell_confounds"
 CONFOUND_FIGURES = ("converged", "test_reward_scara", "test_task_time_median")
-SIDE = {"reproduced": "a better", "contradicted": "b better",
-        "inconclusive": "no difference shown"}  # fmt: skip
+SIDE = {
+    "reproduced": "a better",
+    "contradicted": "b better",
+    "inconclusive": "no difference shown",
+}
 
 
 def confound_pairs() -> list[tuple[str, str, str]]:
     """(question, a, b): each confound-controlled comparison of setting a with b."""
     pairs = [("WOGM at GM's learning rate", "wogm lr=0.002", "wogm")]
     for m in METHODS[1:]:
-        pairs += [("every method at lr 1e-3", f"{m} lr=0.001", "wogm"),
-                  ("every method at lr 2e-3", m, "wogm lr=0.002"),
-                  ("GM at half its learning rate", f"{m} lr=0.001", m)]  # fmt: skip
+        pairs += [
+            ("every method at lr 1e-3", f"{m} lr=0.001", "wogm"),
+            ("every method at lr 2e-3", m, "wogm lr=0.002"),
+            ("GM at half its learning rate", f"{m} lr=0.001", m),
+        ]
     for m in ("f-wgm", "u-wgm", "m-wgm"):
-        pairs += [("mask on the gradient", f"{m} placement=grad", "wogm"),
-                  ("mask on the gradient", f"{m} placement=grad", m)]  # fmt: skip
+        pairs += [
+            ("mask on the gradient", f"{m} placement=grad", "wogm"),
+            ("mask on the gradient", f"{m} placement=grad", m),
+        ]
     for v in ("rule=paper", "α=0.05", "rule=paper α=0.05"):
-        pairs += [("AM-WGM's rule and α", f"am-wgm {v}", "wogm"),
-                  ("AM-WGM's rule and α", f"am-wgm {v}", "am-wgm")]  # fmt: skip
+        pairs += [
+            ("AM-WGM's rule and α", f"am-wgm {v}", "wogm"),
+            ("AM-WGM's rule and α", f"am-wgm {v}", "am-wgm"),
+        ]
     for m in ("m-wgm", "am-wgm"):
-        pairs += [("M_ζ starting at 0", f"{m} M₀=0", "wogm"),
-                  ("M_ζ starting at 0", f"{m} M₀=0", m)]  # fmt: skip
+        pairs += [
+            ("M_ζ starting at 0", f"{m} M₀=0", "wogm"),
+            ("M_ζ starting at 0", f"{m} M₀=0", m),
+        ]
     for m in ("f-wgm", "u-wgm"):
-        pairs += [("the first success of any start", f"{m} η₀=first_any_success", "wogm"),
-                  ("the first success of any start", f"{m} η₀=first_any_success", m)]  # fmt: skip
+        pairs += [
+            ("the first success of any start", f"{m} η₀=first_any_success", "wogm"),
+            ("the first success of any start", f"{m} η₀=first_any_success", m),
+        ]
     for start in ("empty", "random"):
         cell = f"cells=1 start={start}"
-        pairs += [(f"the paper's single cell, {start} starts", f"{m} {cell}", f"wogm {cell}")
-                  for m in METHODS[1:]]  # fmt: skip
+        pairs += [
+            (f"the paper's single cell, {start} starts", f"{m} {cell}", f"wogm {cell}")
+            for m in METHODS[1:]
+        ]
     return pairs
 
 
@@ -335,8 +362,15 @@ def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
     controlled: the two equal-rate verdicts if they agree, else "depends on
     the learning rate"."""
     ours = reproduction(claims(by)).set_index("claim")
-    table = pd.DataFrame({"claim": ours.index, "paper": [PAPER_SAYS[c] for c in ours.index],
-                          "ours": [f"{r.verdict} ({r.held}/{r.comparisons})" for r in ours.itertuples()]})  # fmt: skip
+    table = pd.DataFrame(
+        {
+            "claim": ours.index,
+            "paper": [PAPER_SAYS[c] for c in ours.index],
+            "ours": [
+                f"{r.verdict} ({r.held}/{r.comparisons})" for r in ours.itertuples()
+            ],
+        }
+    )
     controlled = {c: [] for c in ours.index}
     for name, swap in VIEWS.items():
         runs = {m: by[swap.get(m, m)] for m in METHODS if swap.get(m, m) in by}
@@ -355,17 +389,24 @@ def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
                 controlled[c].append(r.verdict)
         table[name] = cells
     table["verdict, learning rate controlled"] = [
-        "not controlled" if not v else v[0] if len(set(v)) == 1 else "depends on the learning rate"
+        "not controlled"
+        if not v
+        else v[0]
+        if len(set(v)) == 1
+        else "depends on the learning rate"
         for v in controlled.values()
-    ]  # fmt: skip
+    ]
     return table
 
 
 def all_runs() -> dict[str, pd.DataFrame]:
     """The runs of the study and of the confound settings, by setting (from
     the summary.csv each folder's report wrote)."""
-    frames = [pd.read_csv(root / "summary.csv", keep_default_na=True)
-              for root in (DEFAULT_OUT, CONFOUNDS_OUT) if (root / "summary.csv").exists()]  # fmt: skip
+    frames = [
+        pd.read_csv(root / "summary.csv", keep_default_na=True)
+        for root in (DEFAULT_OUT, CONFOUNDS_OUT)
+        if (root / "summary.csv").exists()
+    ]
     summary = pd.concat(frames, ignore_index=True)
     summary["variant"] = summary["variant"].fillna("") if "variant" in summary else ""
     return by_setting(summary)
@@ -421,10 +462,22 @@ def main(argv: list[str]) -> int:
     the README's tables."""
     name, *argv = argv
     spec_path, out, write, tables = STUDIES[name]
-    parser = argparse.ArgumentParser(prog=f"python -m gmrl_lite study {name}", description=__doc__.split("\n\n")[0])  # fmt: skip
-    parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")  # fmt: skip
-    parser.add_argument("--report-only", action="store_true", help="only rewrite the report tables from the finished runs")  # fmt: skip
-    parser.add_argument("--markdown", action="store_true", help="print the README's tables of the committed runs")  # fmt: skip
+    parser = argparse.ArgumentParser(
+        prog=f"python -m gmrl_lite study {name}", description=__doc__.split("\n\n")[0]
+    )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="local processes (default: all cores)"
+    )
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="only rewrite the report tables from the finished runs",
+    )
+    parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the README's tables of the committed runs",
+    )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     if args.markdown:
@@ -436,7 +489,9 @@ def main(argv: list[str]) -> int:
         spec = Spec.from_file(spec_path)
         spec.out = ROOT / spec.out
         command = ["python", "-m", "gmrl_lite", "study", name, *argv]
-        run_sweep(spec, workers=args.workers, progress=not args.no_progress, command=command)  # fmt: skip
+        run_sweep(
+            spec, workers=args.workers, progress=not args.no_progress, command=command
+        )
     write()
     print(out / "reproduction.csv")
     return 0

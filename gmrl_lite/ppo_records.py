@@ -28,8 +28,13 @@ if TYPE_CHECKING:
     from gmrl_lite.ppo import Agent, Config, Trainer
 
 
-def evaluate(agent: Agent, cfg: Config, obs_rms: RunningMeanStd | None,
-             episodes: int, seed: int = 10_000) -> list[float]:  # fmt: skip
+def evaluate(
+    agent: Agent,
+    cfg: Config,
+    obs_rms: RunningMeanStd | None,
+    episodes: int,
+    seed: int = 10_000,
+) -> list[float]:
     """Returns of `episodes` greedy episodes, one per sub-env (raw rewards,
     observation statistics `obs_rms` frozen)."""
     from gmrl_lite import ppo
@@ -59,8 +64,11 @@ def save_run(trainer: Trainer, summary: dict[str, Any], out: str | Path) -> None
         config.write_rows(folder / "episodes.csv", episodes)
         stats = None
         if rms is not None:
-            stats = {"mean": torch.from_numpy(rms.mean),
-                     "var": torch.from_numpy(rms.var), "count": float(rms.count)}  # fmt: skip
+            stats = {
+                "mean": torch.from_numpy(rms.mean),
+                "var": torch.from_numpy(rms.var),
+                "count": float(rms.count),
+            }
         model = {"model": trainer.agent.state_dict(), "obs_rms": stats}
         torch.save({**model, "config": dataclasses.asdict(cfg)}, folder / "model.pt")
         provenance = config.provenance()
