@@ -51,11 +51,11 @@ from gmrl_lite.cell_records import (
 from gmrl_lite.config import (
     GMConfig,
     add_arguments,
+    check_fields,
     check_writable,
     from_arguments,
     is_count,
     parse_seeds,
-    require,
 )
 from gmrl_lite.envs.cell_rules import N_ACTIONS, N_OBS
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
@@ -129,49 +129,33 @@ class A2CConfig(GMConfig):
     def __post_init__(self) -> None:
         self.block = (self.seed,) if self.block is None else tuple(self.block)
         self.body, self.head = tuple(self.body), tuple(self.head)
-        counts = (
-            "episodes",
-            "num_envs",
-            "test_num_envs",
-            "n_steps",
-            "eta_repeat",
-            "layer_stats_every",
-        )
         block = all(is_count(s) for s in self.block) and self.seed in self.block
-        require(
+        layers = {
+            k: (
+                bool(getattr(self, k))
+                and all(is_count(n, 1) for n in getattr(self, k)),
+                "a non-empty tuple of layer sizes >= 1",
+            )
+            for k in ("body", "head")
+        }
+        check_fields(
             self,
             {
-                **{
-                    k: (is_count(getattr(self, k), 1), "an integer >= 1")
-                    for k in counts
-                },
-                **{
-                    k: (is_count(getattr(self, k)), "an integer >= 0")
-                    for k in ("test_episodes", "seed")
-                },
-                "block": (
-                    block and len(set(self.block)) == len(self.block),
-                    "distinct seeds >= 0 that include seed",
-                ),
-                **{
-                    k: (
-                        bool(getattr(self, k))
-                        and all(is_count(n, 1) for n in getattr(self, k)),
-                        "a non-empty tuple of layer sizes >= 1",
-                    )
-                    for k in ("body", "head")
-                },
-                "gamma": (0 <= self.gamma <= 1, "in [0, 1]"),
-                "lr": (self.lr is None or self.lr > 0, "a number > 0 or None"),
-                "train_start": (
-                    self.train_start in ("empty", "random"),
-                    "empty or random",
-                ),
-                "explore": (0 <= self.explore < 1, "in [0, 1)"),
-                "reward_scale": (self.reward_scale > 0, "a number > 0"),
-                "value_coef": (self.value_coef >= 0, "a number >= 0"),
-                "entropy_coef": (self.entropy_coef >= 0, "a number >= 0"),
+                "an integer >= 1": "episodes num_envs test_num_envs n_steps"
+                " eta_repeat layer_stats_every",
+                "an integer >= 0": "test_episodes seed",
+                "a number in [0, 1]": "gamma",
+                "a number in [0, 1)": "explore",
+                "a number > 0 or None": "lr",
+                "a finite number > 0": "reward_scale",
+                "a finite number >= 0": "value_coef entropy_coef",
             },
+            block=(
+                block and len(set(self.block)) == len(self.block),
+                "distinct seeds >= 0 that include seed",
+            ),
+            train_start=(self.train_start in ("empty", "random"), "empty or random"),
+            **layers,
         )
         super().__post_init__()  # the GM settings: GMAdam's checks
 

@@ -25,7 +25,7 @@ import tempfile
 import textwrap
 import time
 import typing
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -230,6 +230,16 @@ def require(config: Any, rules: dict[str, tuple[bool, str]]) -> None:
             raise ValueError(f"{name} must be {allowed}, got {getattr(config, name)!r}")
 
 
+def check_fields(config: Any, names: dict[str, str], **rules: tuple[bool, str]) -> None:
+    """`require` with the rules of `KINDS`: `names` maps a kind (a key of
+    KINDS, e.g. "an integer >= 1") to the space-separated fields it covers;
+    `rules` adds field-specific ones (checked first)."""
+    for kind, fields in names.items():
+        for name in fields.split():
+            rules[name] = (KINDS[kind](getattr(config, name)), kind)
+    require(config, rules)
+
+
 def is_count(value: Any, low: int = 0) -> bool:
     """Whether `value` is an int (not a bool) >= `low`."""
     return isinstance(value, int) and not isinstance(value, bool) and value >= low
@@ -326,3 +336,16 @@ class GMConfig:
     def optimizer_kwargs(self) -> dict[str, Any]:
         """All of GMAdam's arguments (a trainer adds its learning rate, ...)."""
         return self.gm_kwargs()
+
+
+KINDS: dict[str, Callable[[Any], bool]] = {
+    "an integer >= 1": lambda x: is_count(x, 1),
+    "an integer >= 0": is_count,
+    "a finite number > 0": lambda x: is_number(x, 0) and x > 0,
+    "a finite number >= 0": lambda x: is_number(x, 0),
+    "a number in [0, 1]": lambda x: is_number(x, 0, 1),
+    "a number in [0, 1)": lambda x: is_number(x, 0, 1) and x < 1,
+    "a number > 0 or None": lambda x: x is None or (is_number(x, 0) and x > 0),
+    "an integer >= 1 or None": lambda x: x is None or is_count(x, 1),
+}
+"""What a numeric setting may be (`check_fields`), each with its check."""

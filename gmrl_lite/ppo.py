@@ -53,32 +53,6 @@ AUTO_PRESETS: dict[str, str] = PRESETS.pop("auto")
 
 PRESET_NAMES = ["auto", "none", *PRESETS]
 CLIP_MODES = ["auto", "on", "off"]
-ALLOWED: dict[str, tuple[Callable[[Any], bool], str]] = {
-    "an integer >= 1": (
-        lambda x: config.is_count(x, 1),
-        "total_timesteps num_envs num_steps update_epochs minibatch_size hidden"
-        " layers eval_episodes frameskip",
-    ),
-    "an integer >= 0": (config.is_count, "eval_every eta_start seed"),
-    "a finite number > 0": (
-        lambda x: config.is_number(x, 0) and x > 0,
-        "learning_rate clip_coef max_grad_norm clip_obs clip_reward obs_scale adam_eps",
-    ),
-    "a number in [0, 1]": (
-        lambda x: config.is_number(x, 0, 1),
-        "gamma gae_lambda repeat_action_probability",
-    ),
-    "a finite number >= 0": (lambda x: config.is_number(x, 0), "ent_coef vf_coef"),
-    "a number > 0 or None": (
-        lambda x: x is None or config.is_number(x, 1e-300),
-        "target_kl",
-    ),
-    "an integer >= 1 or None": (
-        lambda x: x is None or config.is_count(x, 1),
-        "max_episode_steps",
-    ),
-}
-"""What each numeric setting allows (with the names it applies to)."""
 
 
 @dataclasses.dataclass
@@ -167,13 +141,22 @@ class Config(config.GMConfig):
     """override the env's time limit (None: the registered one)"""
 
     def __post_init__(self) -> None:
-        rules = {
-            "preset": (self.preset in PRESET_NAMES, f"one of {PRESET_NAMES}"),
-            "global_clip": (self.global_clip in CLIP_MODES, f"one of {CLIP_MODES}"),
-        }
-        for allowed, (ok, names) in ALLOWED.items():
-            rules |= {k: (ok(getattr(self, k)), allowed) for k in names.split()}
-        config.require(self, rules)
+        config.check_fields(
+            self,
+            {
+                "an integer >= 1": "total_timesteps num_envs num_steps update_epochs"
+                " minibatch_size hidden layers eval_episodes frameskip",
+                "an integer >= 0": "eval_every eta_start seed",
+                "a finite number > 0": "learning_rate clip_coef max_grad_norm clip_obs"
+                " clip_reward obs_scale adam_eps",
+                "a number in [0, 1]": "gamma gae_lambda repeat_action_probability",
+                "a finite number >= 0": "ent_coef vf_coef",
+                "a number > 0 or None": "target_kl",
+                "an integer >= 1 or None": "max_episode_steps",
+            },
+            preset=(self.preset in PRESET_NAMES, f"one of {PRESET_NAMES}"),
+            global_clip=(self.global_clip in CLIP_MODES, f"one of {CLIP_MODES}"),
+        )
         super().__post_init__()  # the GM settings: GMAdam's checks
         check_env_id(self.env_id, COURSE_ENVS)
 
