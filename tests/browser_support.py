@@ -4,13 +4,16 @@
   to install it, when it is missing).
 - `prepare_notebooks()` writes copies of the notebooks with their CI budget
   injected by papermill (`prepare_only=True`: nothing is executed) into a
-  folder that mirrors the repository, so `../data` still resolves.
+  folder that mirrors the repository, so `../data` still resolves.  With
+  `GMRL_BROWSER_DEFAULTS=1` nothing is injected: the notebooks run at their
+  own defaults, as a student gets them (slow: timeouts are longer), and the
+  screenshots go to `test-artifacts/browser-defaults/`.
 - `LabServer` runs `jupyter lab` from this Python's environment on loopback,
   with a random token and throw-away settings, config and workspace folders.
 - `Notebook` drives one notebook in a Playwright page: open it, Run All from
-  the menu, wait until the kernel is idle, list the errors shown, move a
-  slider and watch its plot, and press a live button and wait for its figure
-  and its full progress bar.
+  the menu, wait until the kernel is idle, list the errors shown, screenshot
+  the whole notebook page by page, move a slider and watch its plot, and
+  press a live button and wait for its figure and its full progress bar.
 """
 
 from __future__ import annotations
@@ -34,7 +37,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKS = Path(__file__).parent / "nbchecks"
-ARTIFACTS = ROOT / "test-artifacts" / "browser"
+# the notebooks' own parameters instead of their CI budgets (see the docstring)
+DEFAULTS = os.environ.get("GMRL_BROWSER_DEFAULTS", "") not in ("", "0")
+ARTIFACTS = ROOT / "test-artifacts" / ("browser-defaults" if DEFAULTS else "browser")
 
 # Started headless on a closed network: without the background-networking
 # flags Chromium's own connections are refused and it stalls.
@@ -53,9 +58,10 @@ INSTALL_HINT = (
 )
 
 OPEN_TIMEOUT_MS = 180_000
-RUN_TIMEOUT_MS = 900_000
-REDRAW_TIMEOUT_MS = 180_000
-LIVE_TIMEOUT_MS = 900_000
+SLOW = 8 if DEFAULTS else 1  # the defaults train for minutes, not seconds
+RUN_TIMEOUT_MS = 900_000 * SLOW
+REDRAW_TIMEOUT_MS = 180_000 * SLOW
+LIVE_TIMEOUT_MS = 900_000 * SLOW
 
 
 def chromium_or_skip() -> str:
@@ -78,13 +84,16 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def prepare_notebooks(notebooks: list[Path], dest: Path) -> dict[str, Path]:
+def prepare_notebooks(
+    notebooks: list[Path], dest: Path, *, budget: bool = True
+) -> dict[str, Path]:
     """Copies of `notebooks` with their CI `PARAMETERS` injected, under `dest/notebooks/`.
 
     `dest` mirrors the repository (its other top-level entries are symlinked),
     so a notebook's relative paths (`../data/...`) work as in `notebooks/`.
     Returns {notebook stem: path of the copy relative to `dest`}; a notebook
-    without a check module (so without a CI budget) is left out.
+    without a check module (so without a CI budget) is left out.  With
+    `budget=False` nothing is injected: each copy keeps its own defaults.
     """
     import papermill
 
@@ -109,7 +118,7 @@ def prepare_notebooks(notebooks: list[Path], dest: Path) -> dict[str, Path]:
         papermill.execute_notebook(
             str(nb),
             str(out),
-            parameters=parameters,
+            parameters=parameters if budget else {},
             prepare_only=True,
             kernel_name="python3",
             progress_bar=False,
@@ -313,6 +322,15 @@ _SHOWN_ERRORS = """() => {
 }"""
 
 
+# Scrolls the current notebook to `top` (px); returns where it is and how tall.
+_SCROLL_TO = """top => {
+  const node = window.jupyterapp.shell.currentWidget.content.node;
+  const scroller = node.querySelector('.jp-WindowedPanel-outer') || node;
+  scroller.scrollTop = top;
+  return {top: scroller.scrollTop, height: scroller.clientHeight, total: scroller.scrollHeight};
+}"""
+
+
 def slider_label_pattern(label: str) -> re.Pattern:
     return re.compile(rf"^\s*{re.escape(label)}\s*$")
 
@@ -348,6 +366,28 @@ class Notebook:
         path = ARTIFACTS / f"{self.name}-{suffix}.png"
         self.page.screenshot(path=str(path))
         return path
+
+    def screenshot_pages(self, suffix: str) -> list[Path]:
+        """The whole notebook as a reader scrolls through it, one screenshot a page.
+
+        The notebook's scroller is moved down by a viewport's height (less a
+        strip of overlap, so no line is cut unseen) until its end; saved as
+        `NAME-SUFFIX-pNN.png`, after removing the pages of an earlier run.
+        """
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        for old in ARTIFACTS.glob(f"{self.name}-{suffix}-p*.png"):
+            old.unlink()
+        paths = []
+        top = 0
+        while True:
+            at = self.page.evaluate(_SCROLL_TO, top)
+            self.page.wait_for_timeout(300)  # let the scrolled-to outputs paint
+            path = ARTIFACTS / f"{self.name}-{suffix}-p{len(paths) + 1:02d}.png"
+            self.page.screenshot(path=str(path))
+            paths.append(path)
+            if at["top"] + at["height"] >= at["total"] - 1:
+                return paths
+            top = at["top"] + max(at["height"] - 80, 100)
 
     def sliders(self, label: str) -> Any:
         """The slider widgets whose description is exactly `label`."""

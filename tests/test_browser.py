@@ -34,6 +34,7 @@ from pathlib import Path
 
 import pytest
 from browser_support import (
+    DEFAULTS,
     ROOT,
     LabServer,
     Notebook,
@@ -175,6 +176,15 @@ PROGRESS_NB = [
 ]
 
 
+# taller than a page: its screenshots must take several pages, down to its end
+LONG_NB = [
+    ("markdown", "# self-test: a notebook longer than a page"),
+    ("code", "N = 40"),
+    *[("markdown", f"## section {i}\n\nsome text of section {i}") for i in range(40)],
+    ("code", "print('the last cell')"),
+]
+
+
 @pytest.fixture(scope="module")
 def lab():
     """One JupyterLab server over copies of the notebooks with their CI budgets."""
@@ -182,7 +192,7 @@ def lab():
     scratch = Path(tempfile.mkdtemp(prefix="gmrl-browser-"))
     served = scratch / "root"
     served.mkdir()
-    copies = prepare_notebooks(NOTEBOOKS, served)
+    copies = prepare_notebooks(NOTEBOOKS, served, budget=not DEFAULTS)
     selftest = served / "selftest"
     selftest.mkdir()
     copies["selftest_slider"] = write_notebook(
@@ -196,6 +206,9 @@ def lab():
     ).relative_to(served)
     copies["selftest_progress"] = write_notebook(
         selftest / "progress.ipynb", PROGRESS_NB
+    ).relative_to(served)
+    copies["selftest_long"] = write_notebook(
+        selftest / "long.ipynb", LONG_NB
     ).relative_to(served)
     copies["selftest_live"] = write_notebook(
         selftest / "live.ipynb", LIVE_NB
@@ -242,6 +255,7 @@ def test_notebook_runs_in_jupyterlab(lab, nb: Path):
                 has_text="Traceback"
             ).first.scroll_into_view_if_needed()
         notebook.screenshot("run")
+        notebook.screenshot_pages("run")
         assert not summary["model_errors"], f"{nb.name}: {summary['model_errors']}"
         assert not shown, f"{nb.name} shows errors in JupyterLab:\n" + "\n\n".join(
             shown
@@ -358,3 +372,36 @@ def test_harness_sees_a_training_cell_without_progress(lab):
             assert_training_shows_progress("selftest_progress", path, notebook)
     finally:
         _close(lab, notebook)
+
+
+def test_harness_screenshots_a_long_notebook_page_by_page(lab):
+    notebook, summary = _open_and_run(lab, "selftest_long")
+    try:
+        assert summary["executed"] == summary["cells"] == 2
+        pages = notebook.screenshot_pages("run")
+        assert len(pages) > 1 and all(p.exists() for p in pages), pages
+        assert len({p.read_bytes() for p in pages}) == len(pages)  # each page differs
+        at_end = notebook.page.evaluate(
+            "() => { const s = document.querySelector('.jp-NotebookPanel "
+            ".jp-WindowedPanel-outer'); "
+            "return s.scrollTop + s.clientHeight >= s.scrollHeight - 1; }"
+        )
+        assert at_end  # the last page shows the notebook's end
+    finally:
+        _close(lab, notebook)
+
+
+def test_prepare_notebooks_injects_the_ci_budget_or_keeps_the_defaults(tmp_path):
+    import json
+
+    nb = ROOT / "notebooks" / "02_robot_cell.ipynb"
+    sources = {}
+    for budget in (True, False):
+        dest = tmp_path / str(budget)
+        dest.mkdir()
+        copy = dest / prepare_notebooks([nb], dest, budget=budget)[nb.stem]
+        cells = json.loads(copy.read_text())["cells"]
+        sources[budget] = "".join("".join(c["source"]) for c in cells)
+    assert "EPISODES = 40" in sources[True]  # tests/nbchecks/02_robot_cell.py
+    assert "EPISODES = 40" not in sources[False]
+    assert "EPISODES = 500" in sources[False]  # the notebook's own default
