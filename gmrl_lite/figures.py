@@ -262,7 +262,7 @@ def fig_active_gradients_by_network(study: Study) -> Figure:
     la = la[la.layer.astype(str).str.endswith(".weight")]
     fig, axes = panel_grid(2, height=4.2)
     bands = []
-    cols = {"active_mask": "M = 1", "mean_momentum": "M_ζ"}
+    cols = {"active_mask": "M = 1", "mean_momentum": "$M_\\zeta$"}
     for ax, (col, what) in zip(axes, cols.items(), strict=True):
         band = iqm_band(la.assign(pct=100 * la[col]), "episode", "pct", bin=BIN)
         _plot(ax, band, settings)

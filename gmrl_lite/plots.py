@@ -9,6 +9,7 @@ panel without data says so instead of raising.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -55,8 +56,8 @@ LABELS = {
     "lam": "λ",
     "zeta": "ζ",
     "alpha": "α",
-    "eta_start": "η_start",
-    "eta_repeat": "η_repeat",
+    "eta_start": "$\\eta_\\mathrm{start}$",
+    "eta_repeat": "$\\eta_\\mathrm{repeat}$",
     "method": "method",
     "body": "hidden layers",
     # what GM measures
@@ -65,8 +66,8 @@ LABELS = {
     "update_std": "rolling std of Σ|M∘u|",
     "active": "share of weights active (M = 1)",
     "active_mask": "share of weights active (M = 1)",
-    "mean_momentum": "mean of M_ζ",
-    "active_momentum": "share of M_ζ ≥ 0.5",
+    "mean_momentum": "mean of $M_\\zeta$",
+    "active_momentum": "share of $M_\\zeta$ ≥ 0.5",
     "masked_moved": "share of masked weights that moved",
     # supervised learning
     "loss": "training loss",
@@ -100,7 +101,15 @@ LABELS = {
 
 def label(column: object) -> str:
     """The plain name of a column (`LABELS`), else the column with spaces."""
-    return LABELS.get(str(column), str(column).replace("_", " "))
+    return LABELS.get(str(column), method_names(str(column).replace("_", " ")))
+
+
+_METHOD_IDS = re.compile(r"(?<![\w-])(am-wgm|m-wgm|f-wgm|u-wgm|wogm)(?![\w-])")
+
+
+def method_names(text: str) -> str:
+    """`text` with each method id written as the paper does (m-wgm → M-WGM)."""
+    return _METHOD_IDS.sub(lambda m: m.group(1).upper(), text)
 
 
 def panel_grid(
@@ -154,7 +163,7 @@ def legend_below(fig: Figure, axes: Sequence[Axes] | None = None) -> Legend | No
     for ax in axes if axes is not None else fig.axes:
         for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
             if text and not text.startswith("_"):
-                entries.setdefault(text, handle)
+                entries.setdefault(method_names(text), handle)
         if ax.get_legend():
             ax.get_legend().remove()
     renderer = getattr(fig.canvas, "get_renderer", lambda: None)()
@@ -246,7 +255,11 @@ def plot_mask(ax: Axes, mask: object, *, title: str | None = None) -> None:
     a = _array(mask)
     binary = a.size > 0 and np.isin(a, (0.0, 1.0)).all()
     if title is None and a.size:
-        title = f"M: {a.mean():.0%} active" if binary else f"M_ζ: mean {a.mean():.2f}"
+        title = (
+            f"M: {a.mean():.0%} active"
+            if binary
+            else f"$M_\\zeta$: mean {a.mean():.2f}"
+        )
     style = {"cmap": MASK_CMAP, "label": None} if binary else {"cmap": "Greys"}
     heatmap(ax, a, title=title or "M: no weights", norm=colors.Normalize(0, 1), **style)
 
@@ -294,7 +307,9 @@ def plot_mask_anatomy(
     bar.set_ticks([-scale, 0, scale], labels=[f"{-scale:.2g}", "0", f"{scale:.2g}"])
     plot_mask(axes[2], M, title=f"M = H(D − λμ)\n{_array(M).mean():.0%} active")
     if momentum is not None:
-        plot_mask(axes[3], momentum, title=f"M_ζ\nmean {_array(momentum).mean():.2f}")
+        plot_mask(
+            axes[3], momentum, title=f"$M_\\zeta$\nmean {_array(momentum).mean():.2f}"
+        )
     return finish(fig, [], title)
 
 

@@ -24,6 +24,7 @@ from gmrl_lite.figures import (
     load_study,
     plot_band,
 )
+from gmrl_lite.plots import method_names
 from gmrl_lite.stats import iqm
 
 EXPECTED = {
@@ -149,7 +150,7 @@ def test_each_paper_figure_draws_every_setting(study, name):
         assert all(ax.get_ylabel() for ax in axes)
         (legend,) = fig.legends  # one legend, under the panels
         labels = {t.get_text() for t in legend.get_texts()}
-        assert set(EXPECTED[name]) <= labels
+        assert {method_names(s) for s in EXPECTED[name]} <= labels  # as the paper
         assert layout_problems(fig) == []  # readable at JupyterLab's width
         lines = {line.get_label() for ax in axes for line in ax.get_lines()}
         assert set(EXPECTED[name]) <= lines

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from gmrl_lite import figures, plots, results
 from gmrl_lite.cell_study import METHODS, setting
 from gmrl_lite.figures import NETWORK_SETTINGS, PAPER_FIGURES, Study
-from gmrl_lite.plots import LABELS, WIDTH, label
+from gmrl_lite.plots import LABELS, WIDTH, label, legend_below, method_names
 
 
 @pytest.fixture(autouse=True)
@@ -86,11 +86,23 @@ def test_labels_name_the_gm_hyperparameters_in_greek():
     assert [label(c) for c in ("lam", "zeta", "eta_repeat", "alpha")] == [
         "λ",
         "ζ",
-        "η_repeat",
+        r"$\eta_\mathrm{repeat}$",
         "α",
     ]
     assert label("test_loss") == "test loss" == LABELS["test_loss"]
     assert label("some_new_column") == "some new column"
+
+
+def test_method_ids_read_as_the_paper_writes_them():
+    assert (
+        method_names("m-wgm lr=0.001 vs wogm, am-wgm")
+        == "M-WGM lr=0.001 vs WOGM, AM-WGM"
+    )
+    assert method_names("swogm m-wgm2") == "swogm m-wgm2"  # only whole ids
+    fig, ax = plt.subplots(layout="constrained")
+    ax.plot([0, 1], label="f-wgm")
+    legend = legend_below(fig)
+    assert [t.get_text() for t in legend.get_texts()] == ["F-WGM"]
 
 
 def curves_frame(steps: int = 30) -> pd.DataFrame:
@@ -122,10 +134,10 @@ def test_the_four_panel_comparison_reads_at_jupyterlab_width():
     # one legend, under the panels, with every method, at 9 pt or more
     (legend,) = fig.legends
     assert [t.get_text() for t in legend.get_texts()] == [
-        "wogm",
-        "f-wgm",
-        "u-wgm",
-        "m-wgm",
+        "WOGM",
+        "F-WGM",
+        "U-WGM",
+        "M-WGM",
     ]
     assert all(t.get_fontsize() >= 9 for t in legend.get_texts())
     assert not any(ax.get_legend() for ax in axes)
@@ -151,7 +163,7 @@ def test_a_wide_heatmap_is_kept_within_the_width():
         columns=pd.Index(np.round(np.linspace(0.1, 1.2, 12), 2), name="lam"),
     )
     fig = readable(results.plot_table(table))
-    assert fig.axes[0].get_ylabel() == "η_repeat"
+    assert fig.axes[0].get_ylabel() == r"$\eta_\mathrm{repeat}$"
 
 
 # -- plots.py: zero and one row ---------------------------------------------------------
@@ -321,7 +333,7 @@ def test_percent_change_writes_each_value_and_notes_a_missing_env():
     assert "no data" in written  # Hopper: no value in the first panel
     assert "not run" in [t.get_text() for t in axes[1].texts]
     assert [t.get_text() for t in axes[0].get_yticklabels()] == ["Ant", "IDP", "Hopper"]
-    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["m-wgm", "am-wgm"]
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["M-WGM", "AM-WGM"]
 
 
 def test_percent_change_with_no_env():
@@ -477,7 +489,7 @@ def test_plot_points_with_one_bin_and_with_no_curves(toy_grid):
     (ax,) = fig.axes
     assert [line.get_label() for line in ax.lines] == ["wogm"]  # one dot
     assert ax.get_title() == "share of successful training episodes"
-    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["wogm"]
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["WOGM"]
     assert results.Grid.band(toy_grid, "success", method="m-wgm", lam=0.5).empty
     fig = readable(results.plot_points(toy_grid, [dict(method="m-wgm", lam=0.25)]))
     assert "no curves at these grid points" in texts(fig)
@@ -503,7 +515,7 @@ def test_plot_sensitivity_names_its_axes_and_lines(toy_grid):
     )
     ax = fig.axes[0]
     assert ax.get_xlabel() == "λ"
-    assert {t.get_text() for t in fig.legends[0].get_texts()} == {"ζ=0.9", "wogm"}
+    assert {t.get_text() for t in fig.legends[0].get_texts()} == {"ζ=0.9", "WOGM"}
 
 
 @pytest.mark.parametrize("rows", [0, 1])
