@@ -430,6 +430,17 @@ def test_dask_executor_on_a_local_cluster_matches_local_processes(tmp_path):
 def test_a_bad_executor_is_refused(tmp_path):
     with pytest.raises(ValueError, match="executor must be"):
         run_sweep(tiny_spec(tmp_path), executor="ray://x", progress=False)
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        run_sweep(tiny_spec(tmp_path), workers=0, progress=False)
+
+
+def test_a_dry_run_lists_the_runs_and_writes_nothing(tmp_path, capsys):
+    spec = tiny_spec(tmp_path / "out")
+    assert run_sweep(spec, dry_run=True, progress=False) is None
+    printed = capsys.readouterr().out
+    assert "4 runs, 0 already done, 4 to run" in printed
+    assert all(r.key in printed for r in plan(spec))
+    assert not spec.out.exists()
 
 
 @pytest.mark.slow
