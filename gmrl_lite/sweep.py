@@ -78,11 +78,17 @@ class Spec:
         """Read a `.toml`, `.yaml` or `.yml` spec."""
         path = Path(path)
         _require(path.is_file(), f"spec file {path} does not exist")
-        _require(path.suffix in (".toml", ".yaml", ".yml"),
-                 f"spec file {path}: the suffix must be .toml, .yaml or .yml")  # fmt: skip
+        _require(
+            path.suffix in (".toml", ".yaml", ".yml"),
+            f"spec file {path}: the suffix must be .toml, .yaml or .yml",
+        )
         try:  # PyYAML comes with the course extra
             yaml = None if path.suffix == ".toml" else importlib.import_module("yaml")
-            raw = yaml.safe_load(path.read_text()) if yaml else tomllib.loads(path.read_text())  # fmt: skip
+            raw = (
+                yaml.safe_load(path.read_text())
+                if yaml
+                else tomllib.loads(path.read_text())
+            )
         except Exception as err:  # the parsers' own errors name line and column
             raise SpecError(f"spec file {path} does not parse: {err}") from err
         return cls.from_dict(raw)
@@ -100,22 +106,32 @@ class Spec:
 
     def points(self) -> list[dict[str, Any]]:
         """Every run's overrides (base, block values, seed); SpecError names a bad entry."""
-        _require(self.trainer in TRAINERS,
-                 f"trainer must be one of {list(TRAINERS)}, got {self.trainer!r}")  # fmt: skip
+        _require(
+            self.trainer in TRAINERS,
+            f"trainer must be one of {list(TRAINERS)}, got {self.trainer!r}",
+        )
         fields, seeds, size = _fields(self), self.seeds, self.seed_block
         _require(isinstance(self.base, dict), "base must be a table of field = value")
-        _require(isinstance(seeds, list) and seeds and all(map(is_count, seeds)),
-                 f"seeds must be a non-empty list of integers >= 0, got {seeds!r}")  # fmt: skip
+        _require(
+            isinstance(seeds, list) and seeds and all(map(is_count, seeds)),
+            f"seeds must be a non-empty list of integers >= 0, got {seeds!r}",
+        )
         _require(is_count(size, 1), f"seed_block must be an integer >= 1, got {size!r}")
-        _require(self.trainer == "robot-cell" or (size == 1 and not self.tables),
-                 "seed_block and tables are options of the robot-cell trainer")  # fmt: skip
-        _require(self.grid or self.sample,
-                 "the spec has no [[grid]] or [[sample]] block: nothing to run")  # fmt: skip
+        _require(
+            self.trainer == "robot-cell" or (size == 1 and not self.tables),
+            "seed_block and tables are options of the robot-cell trainer",
+        )
+        _require(
+            self.grid or self.sample,
+            "the spec has no [[grid]] or [[sample]] block: nothing to run",
+        )
         _check_fields("base", self.base, fields)
         blocks = []
         for k in ("grid", "sample"):
-            _require(not isinstance(getattr(self, k), dict),
-                     f"{k} must be a list of blocks ([[{k}]] in TOML)")  # fmt: skip
+            _require(
+                not isinstance(getattr(self, k), dict),
+                f"{k} must be a list of blocks ([[{k}]] in TOML)",
+            )
             blocks += [(f"{k}[{i}]", b) for i, b in enumerate(getattr(self, k))]
         runs: dict[str, dict[str, Any]] = {}  # blocks may overlap: one run each
         for point in (p for where, b in blocks for p in _block(where, b, fields)):
@@ -128,19 +144,28 @@ class Spec:
 
 def _check_fields(where: str, values: dict[str, Any], fields: dict[str, Any]) -> None:
     for name in values:
-        _require(name in fields, f"{where}: unknown field {name!r}; fields are {sorted(fields)}")  # fmt: skip
+        _require(
+            name in fields,
+            f"{where}: unknown field {name!r}; fields are {sorted(fields)}",
+        )
 
 
 def _block(where: str, block: Any, fields: dict[str, Any]) -> list[dict[str, Any]]:
     """The points of a grid block (its product) or a sample block (its draws)."""
     if where.startswith("grid"):
-        _require(isinstance(block, dict) and block,
-                 f"{where} must be a non-empty table of field = [values]")  # fmt: skip
+        _require(
+            isinstance(block, dict) and block,
+            f"{where} must be a non-empty table of field = [values]",
+        )
         _check_fields(where, block, fields)
         for name, values in block.items():
-            _require(isinstance(values, list) and values,
-                     f"{where}.{name} must be a non-empty list of values, got {values!r}")  # fmt: skip
-        return [dict(zip(block, c, strict=True)) for c in itertools.product(*block.values())]  # fmt: skip
+            _require(
+                isinstance(values, list) and values,
+                f"{where}.{name} must be a non-empty list of values, got {values!r}",
+            )
+        return [
+            dict(zip(block, c, strict=True)) for c in itertools.product(*block.values())
+        ]
     _require(isinstance(block, dict), f"{where} must be a table")
     block = dict(block)
     n, rng_seed = block.pop("samples", None), block.pop("sample_seed", 0)
@@ -156,14 +181,18 @@ def _sampler(where: str, spec: Any, rng: np.random.Generator) -> Callable[[], An
     if isinstance(spec, list):
         _require(spec, f"{where}: an empty list of choices")
         return lambda: spec[int(rng.integers(len(spec)))]
-    _require(isinstance(spec, dict) and len(spec) == 1 and [*spec][0] in DISTRIBUTIONS,
-             f"{where} must be a list of choices or one of "
-             f"{{uniform|log_uniform|int_uniform = [low, high]}}, got {spec!r}")  # fmt: skip
+    _require(
+        isinstance(spec, dict) and len(spec) == 1 and [*spec][0] in DISTRIBUTIONS,
+        f"{where} must be a list of choices or one of "
+        f"{{uniform|log_uniform|int_uniform = [low, high]}}, got {spec!r}",
+    )
     [(kind, bounds)] = spec.items()
     ok = isinstance(bounds, list) and len(bounds) == 2 and all(map(_number, bounds))
-    _require(ok and bounds[0] < bounds[1] and (kind != "log_uniform" or bounds[0] > 0),
-             f"{where}: {kind} needs [low, high] with low < high (and low > 0 for "
-             f"log_uniform), got {bounds!r}")  # fmt: skip
+    _require(
+        ok and bounds[0] < bounds[1] and (kind != "log_uniform" or bounds[0] > 0),
+        f"{where}: {kind} needs [low, high] with low < high (and low > 0 for "
+        f"log_uniform), got {bounds!r}",
+    )
     low, high = bounds
     if kind == "uniform":
         return lambda: round(float(rng.uniform(low, high)), 6)
@@ -203,9 +232,13 @@ def _resolve(spec: Spec, point: dict[str, Any]) -> dict[str, Any]:
         defaults = _fields(spec)
         for name, value in point.items():
             default = defaults[name]
-            if type(value) is not type(default) and not (_number(value) and _number(default)):  # fmt: skip
-                raise ValueError(f"{name} must be like its default {default!r} "
-                                 f"({type(default).__name__}), got {value!r}")  # fmt: skip
+            if type(value) is not type(default) and not (
+                _number(value) and _number(default)
+            ):
+                raise ValueError(
+                    f"{name} must be like its default {default!r} "
+                    f"({type(default).__name__}), got {value!r}"
+                )
         return {"notebook": str(spec.notebook), "parameters": {**defaults, **point}}
     if spec.trainer == "ppo":
         from gmrl_lite import ppo
@@ -248,7 +281,9 @@ def plan(spec: Spec) -> list[Run]:
         try:
             config = _resolve(spec, point)
         except (ValueError, TypeError) as err:
-            where = ", ".join(f"{k}={v!r}" for k, v in point.items() if k not in spec.base)  # fmt: skip
+            where = ", ".join(
+                f"{k}={v!r}" for k, v in point.items() if k not in spec.base
+            )
             raise SpecError(f"bad value in the run {where}: {err}") from err
         key = run_key(spec.trainer, config)
         runs.setdefault(key, Run(key, point, config))
@@ -267,8 +302,9 @@ def units(trainer: str, runs: list[Run]) -> list[list[Run]]:
     return sorted(groups.values(), key=lambda u: min(r.config["seed"] for r in u))
 
 
-def execute(trainer: str, runs: list[tuple[str, dict[str, Any]]],
-            tables: str | None = None) -> list[dict[str, Any]]:  # fmt: skip
+def execute(
+    trainer: str, runs: list[tuple[str, dict[str, Any]]], tables: str | None = None
+) -> list[dict[str, Any]]:
     """Run one unit, (key, config) pairs: a run or a robot-cell seed block; per run
     {"summary": flat metrics, "curve": rows, "seconds": the unit's wall time over
     its runs, "host"}; with `tables`, robot-cell runs write TABLES/<key>/*.parquet."""
@@ -281,13 +317,22 @@ def execute(trainer: str, runs: list[tuple[str, dict[str, Any]]],
         from gmrl_lite.cell_records import round_figures, write_tables
 
         def binned(table: pd.DataFrame, episode: pd.Series) -> Any:
-            return table.assign(episode_bin=(episode - 1) // 50 * 50 + 50).groupby("episode_bin")  # fmt: skip
+            return table.assign(episode_bin=(episode - 1) // 50 * 50 + 50).groupby(
+                "episode_bin"
+            )
 
         # the curve: per 50 training episodes reward, success rate, task time, λ
         # and Σ|M∘u| (mean and max over the updates), to 6 significant digits
-        names = {"reward_scara": "reward", "success": "success", "steps": "steps",
-                 "lam_scara": "lam"}  # fmt: skip
-        results = {r.config.seed: r for r in train(A2CConfig(**_tuples(config)), progress=False)}  # fmt: skip
+        names = {
+            "reward_scara": "reward",
+            "success": "success",
+            "steps": "steps",
+            "lam_scara": "lam",
+        }
+        results = {
+            r.config.seed: r
+            for r in train(A2CConfig(**_tuples(config)), progress=False)
+        }
         for key, cfg in runs:
             result = results[cfg["seed"]]
             if tables is not None:
@@ -302,7 +347,9 @@ def execute(trainer: str, runs: list[tuple[str, dict[str, Any]]],
         from gmrl_lite import ppo
 
         values = _tuples({k: v for k, v in config.items() if k != "preset"})
-        summary = ppo.run(ppo.make_config(preset=config.get("preset", "auto"), **values))  # fmt: skip
+        summary = ppo.run(
+            ppo.make_config(preset=config.get("preset", "auto"), **values)
+        )
         keep = ("global_step", "avg_return", "episode_return", "lam", "update_abs_sum")
         curve = [{k: r[k] for k in keep if k in r} for r in summary.pop("metrics")]
         # the evaluations as curve rows of their own: global_step, eval_return
@@ -317,9 +364,14 @@ def execute(trainer: str, runs: list[tuple[str, dict[str, Any]]],
         path = Path(config["notebook"]).resolve()
         with tempfile.TemporaryDirectory() as tmp:
             executed = Path(tmp) / path.name
-            papermill.execute_notebook(str(path), str(executed), parameters=config["parameters"],
-                                       cwd=str(path.parent), progress_bar=False,
-                                       kernel_name="python3")  # fmt: skip
+            papermill.execute_notebook(
+                str(path),
+                str(executed),
+                parameters=config["parameters"],
+                cwd=str(path.parent),
+                progress_bar=False,
+                kernel_name="python3",
+            )
             outs = [(_flat(read_records(executed)), [])]
     seconds, host = (time.perf_counter() - started) / len(runs), socket.gethostname()
     return [dict(summary=s, curve=c, seconds=seconds, host=host) for s, c in outs]
@@ -344,7 +396,9 @@ def _read_run(out: Path, key: str) -> dict[str, Any] | None:
     return data if "summary" in data else None
 
 
-def load(out: str | Path, missing_ok: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:  # fmt: skip
+def load(
+    out: str | Path, missing_ok: bool = False
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(results, curves) of a sweep folder (`missing_ok`: empty where none);
     pandas 3 reads floats back exactly, so rewriting them changes nothing."""
     out, frames = Path(out), []
@@ -379,8 +433,12 @@ def _exit_with_parent(parent: int) -> None:
 def _pool(executor: str, workers: int) -> tuple[Any, Callable[[], Any]]:
     """A concurrent.futures executor (local processes or Dask's) and its close."""
     if executor == "local":
-        pool = ProcessPoolExecutor(workers, multiprocessing.get_context("spawn"),
-                                   initializer=_exit_with_parent, initargs=(os.getpid(),))  # fmt: skip
+        pool = ProcessPoolExecutor(
+            workers,
+            multiprocessing.get_context("spawn"),
+            initializer=_exit_with_parent,
+            initargs=(os.getpid(),),
+        )
         return pool, lambda: pool.shutdown(cancel_futures=True)
     from distributed import Client
 
@@ -388,21 +446,31 @@ def _pool(executor: str, workers: int) -> tuple[Any, Callable[[], Any]]:
     return client.get_executor(pure=False, retries=2), client.close
 
 
-def run_sweep(spec: Spec, *, executor: str = "local", workers: int | None = None,
-              progress: bool = True, command: list[str] | None = None,
-              dry_run: bool = False) -> pd.DataFrame | None:  # fmt: skip
+def run_sweep(
+    spec: Spec,
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    progress: bool = True,
+    command: list[str] | None = None,
+    dry_run: bool = False,
+) -> pd.DataFrame | None:
     """Run every unfinished run of `spec` on `executor` ("local" or "dask://host:port";
     a pool a dying local worker broke is rebuilt, MAX_RESTARTS times); returns the
     results table.  `dry_run`: check the spec and list the runs, run nothing."""
-    _require(executor == "local" or executor.startswith("dask://"),
-             f"executor must be 'local' or 'dask://host:port', got {executor!r}")  # fmt: skip
+    _require(
+        executor == "local" or executor.startswith("dask://"),
+        f"executor must be 'local' or 'dask://host:port', got {executor!r}",
+    )
     _require(workers is None or workers >= 1, f"workers must be >= 1, got {workers}")
     runs, out, workers = plan(spec), spec.out, workers or os.cpu_count() or 1
     done = finished_keys(out, runs)
     todo = [r for r in runs if r.key not in done]
     where = f"{executor} ({workers} workers)" if executor == "local" else executor
-    print(f"{spec.name}: {len(runs)} runs, {len(done)} already done, "
-          f"{len(todo)} to run on {where}, into {out}")  # fmt: skip
+    print(
+        f"{spec.name}: {len(runs)} runs, {len(done)} already done, "
+        f"{len(todo)} to run on {where}, into {out}"
+    )
     if dry_run:
         print(*(f"  {r.key} {r.point}" for r in runs[:20]), sep="\n")
         return None
@@ -416,17 +484,31 @@ def run_sweep(spec: Spec, *, executor: str = "local", workers: int | None = None
     try:
         for attempt in range(MAX_RESTARTS + 1 if todo else 0):
             pending = {r.key for r in todo}
-            work = [u for u in units(spec.trainer, runs) if pending & {r.key for r in u}]  # fmt: skip
+            work = [
+                u for u in units(spec.trainer, runs) if pending & {r.key for r in u}
+            ]
             pool, close = _pool(executor, workers)
             try:
-                futures = {pool.submit(execute, spec.trainer,
-                                       [(r.key, r.config) for r in u], tables): u for u in work}  # fmt: skip
+                futures = {
+                    pool.submit(
+                        execute, spec.trainer, [(r.key, r.config) for r in u], tables
+                    ): u
+                    for u in work
+                }
                 for future in as_completed(futures):
-                    for run, result in zip(futures[future], future.result(), strict=True):  # fmt: skip
+                    for run, result in zip(
+                        futures[future], future.result(), strict=True
+                    ):
                         if run.key not in pending:
                             continue  # finished before, in an earlier session
-                        record = {"key": run.key, "trainer": spec.trainer, "point": run.point,
-                                  "config": run.config, **result, "provenance": prov}  # fmt: skip
+                        record = {
+                            "key": run.key,
+                            "trainer": spec.trainer,
+                            "point": run.point,
+                            "config": run.config,
+                            **result,
+                            "provenance": prov,
+                        }
                         rows = "curve" if spec.trainer == "robot-cell" else None
                         write_json(out / "runs" / f"{run.key}.json", record, rows=rows)
                         made += 1
@@ -436,15 +518,21 @@ def run_sweep(spec: Spec, *, executor: str = "local", workers: int | None = None
                 if attempt == MAX_RESTARTS:
                     raise
                 todo = [r for r in todo if not _read_run(out, r.key)]
-                print(f"a worker died ({err}); restarting the pool for {len(todo)} runs")  # fmt: skip
+                print(
+                    f"a worker died ({err}); restarting the pool for {len(todo)} runs"
+                )
             finally:
                 close()
     finally:
         bar.close()
         table = write_tables(spec, runs)
         seconds = round(time.perf_counter() - started, 1)
-        session = dict(runs_made=made, executor=executor, seconds=seconds,
-                       workers=workers if executor == "local" else None)  # fmt: skip
+        session = dict(
+            runs_made=made,
+            executor=executor,
+            seconds=seconds,
+            workers=workers if executor == "local" else None,
+        )
         _write_provenance(spec, runs, prov, session)
     return table
 
@@ -456,7 +544,12 @@ def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
     old_rows, old_curves = load(spec.out, missing_ok=True)
     old_rows = old_rows.set_index(old_rows["key"], drop=False)
     old_curves = dict(list(old_curves.groupby("key", sort=False)))
-    names = [k for b in [*spec.grid, *spec.sample] for k in b if k not in ("samples", "sample_seed")]  # fmt: skip
+    names = [
+        k
+        for b in [*spec.grid, *spec.sample]
+        for k in b
+        if k not in ("samples", "sample_seed")
+    ]
     columns = list(dict.fromkeys([*names, "seed"]))  # the swept fields, then seed
     rows, curves = [], []
     for run in runs:
@@ -467,11 +560,20 @@ def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
             continue
         config = run.config["parameters"] if spec.trainer == "notebook" else run.config
         point = {n: config.get(n, run.point.get(n)) for n in columns}
-        point = {k: json.dumps(v) if isinstance(v, list) else v for k, v in point.items()}  # fmt: skip
+        point = {
+            k: json.dumps(v) if isinstance(v, list) else v for k, v in point.items()
+        }
         # set_fields: which swept fields this run's block set (the others: defaults)
         set_fields = json.dumps(sorted(set(run.point) & set(columns)))
-        rows.append({"key": run.key, **point, **data["summary"],
-                     "seconds": data["seconds"], "set_fields": set_fields})  # fmt: skip
+        rows.append(
+            {
+                "key": run.key,
+                **point,
+                **data["summary"],
+                "seconds": data["seconds"],
+                "set_fields": set_fields,
+            }
+        )
         curves += [{"key": run.key, **row} for row in data["curve"]]
     table = pd.DataFrame(rows)
     write_table(spec.out / "results.csv", table)
@@ -479,26 +581,39 @@ def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
     return table
 
 
-def _write_provenance(spec: Spec, runs: list[Run], prov: dict[str, Any],
-                      session: dict[str, Any] | None = None) -> None:  # fmt: skip
+def _write_provenance(
+    spec: Spec,
+    runs: list[Run],
+    prov: dict[str, Any],
+    session: dict[str, Any] | None = None,
+) -> None:
     """OUT/PROVENANCE.json: the sweep, the latest command, version, commit, date
     and the finished sessions (`session` appended)."""
     path = spec.out / "PROVENANCE.json"
     sessions = json.loads(path.read_text()).get("sessions", []) if path.exists() else []
     keep = {k: getattr(spec, k) for k in ("trainer", "seeds", "base", "grid", "sample")}
-    write_json(path, {
-        "sweep": spec.name, "command": prov["command"], **keep,
-        "runs": len(runs), "runs_finished": len(finished_keys(spec.out, runs)),
-        "version": prov["gmrl_lite"], "commit": prov["git_commit"], "date": prov["date"],
-        "sessions": [*sessions, *([{**session, **prov}] if session else [])],
-    })  # fmt: skip
+    write_json(
+        path,
+        {
+            "sweep": spec.name,
+            "command": prov["command"],
+            **keep,
+            "runs": len(runs),
+            "runs_finished": len(finished_keys(spec.out, runs)),
+            "version": prov["gmrl_lite"],
+            "commit": prov["git_commit"],
+            "date": prov["date"],
+            "sessions": [*sessions, *([{**session, **prov}] if session else [])],
+        },
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m gmrl_lite sweep SPEC [--executor ...] [--workers N] [--dry-run]`."""
     argv = list(sys.argv[2:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog="python -m gmrl_lite sweep",
-                                     description=__doc__.split("\n")[0])  # fmt: skip
+    parser = argparse.ArgumentParser(
+        prog="python -m gmrl_lite sweep", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("spec", type=Path, help="the sweep spec (.toml, .yaml or .yml)")
     parser.add_argument("--executor", default="local", help="local or dask://host:port")
     parser.add_argument("--workers", type=int, help="local processes (default: all)")
@@ -506,9 +621,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     try:
-        run_sweep(Spec.from_file(args.spec), executor=args.executor, workers=args.workers,
-                  progress=not args.no_progress, dry_run=args.dry_run,
-                  command=["python", "-m", "gmrl_lite", "sweep", *argv])  # fmt: skip
+        run_sweep(
+            Spec.from_file(args.spec),
+            executor=args.executor,
+            workers=args.workers,
+            progress=not args.no_progress,
+            dry_run=args.dry_run,
+            command=["python", "-m", "gmrl_lite", "sweep", *argv],
+        )
     except SpecError as err:
         parser.error(f"{args.spec}: {err}")
     return 0
