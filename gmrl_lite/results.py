@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -401,3 +401,51 @@ def plot_sensitivity(
     else:
         ax.legend(fontsize=SMALL)
     return fig
+
+
+def percent_change_notes(
+    rows: Sequence[Mapping[str, Any]], metric: str = "max_avg_return"
+) -> dict[str, str]:
+    """Why an env of a study's `rows` has no % change over WOGM: not run,
+    no score, or WOGM's mean is 0 (a percentage of 0 means nothing)."""
+    d = pd.DataFrame(list(rows), columns=["env_id", "method", metric])
+    d[metric] = d[metric].astype(float).replace([np.inf, -np.inf], np.nan)
+    notes = {}
+    for env, part in d.groupby("env_id", sort=False):
+        score = part[metric].dropna()
+        base = part.loc[part.method == "wogm", metric].dropna()
+        if not len(score):
+            notes[env] = "no score recorded"
+        elif not len(base):
+            notes[env] = "no WOGM score"
+        elif base.mean() == 0:
+            same = (score == 0).all()
+            notes[env] = "every method scored 0" if same else "WOGM scored 0"
+    return notes
+
+
+def iqm_table(
+    table: pd.DataFrame | Sequence[Mapping[str, Any]],
+    metrics: Sequence[str],
+    *,
+    index: str | Sequence[str] = "method",
+    digits: int = 0,
+) -> pd.DataFrame:
+    """A study table (columns n, <metric>_iqm, <metric>_ci_low,
+    <metric>_ci_high) as a student reads it: the seeds, and one column per
+    metric, "IQM [low, high]", named by `LABELS`: narrow enough to fit."""
+    t = pd.DataFrame(table)
+    index = [index] if isinstance(index, str) else list(index)
+    keys = t.set_index(index).index
+    out = pd.DataFrame(index=keys.rename(label(index[0])) if len(index) == 1 else keys)
+    if "n" in t:
+        out["seeds"] = t["n"].to_numpy()
+    for m in metrics:
+        cols = [f"{m}_{k}" for k in ("iqm", "ci_low", "ci_high")]
+        out[f"{label(m)}, IQM [95 % CI]"] = [
+            f"{a:.{digits}f} [{b:.{digits}f}, {c:.{digits}f}]"
+            if np.isfinite([a, b, c]).all()
+            else "–"
+            for a, b, c in t.reindex(columns=cols).to_numpy(float)
+        ]
+    return out

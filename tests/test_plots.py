@@ -350,11 +350,11 @@ def test_percent_change_notes_say_why_there_is_no_percentage():
         {"env_id": "Solaris", "method": "wogm", "max_avg_return": None},
         {"env_id": "Skiing", "method": "wogm", "max_avg_return": -10.0},
     ]
-    assert plots.percent_change_notes(rows) == {
+    assert results.percent_change_notes(rows) == {
         "Pitfall": "every method scored 0",
         "Solaris": "no score recorded",
     }
-    assert plots.percent_change_notes([]) == {}
+    assert results.percent_change_notes([]) == {}
 
 
 def test_iqm_table_is_one_readable_column_per_metric():
@@ -370,11 +370,11 @@ def test_iqm_table_is_one_readable_column_per_metric():
             {"method": "m-wgm", "n": 0},
         ]
     )
-    out = plots.iqm_table(table, ["final_eval_return"])
+    out = results.iqm_table(table, ["final_eval_return"])
     assert list(out.columns) == ["seeds", "final evaluation return, IQM [95 % CI]"]
     assert out.loc["wogm"].tolist() == [10, "500 [499, 500]"]
     assert out.loc["m-wgm"].tolist() == [0, "–"]
-    empty = plots.iqm_table(table.iloc[:0], ["final_eval_return"])
+    empty = results.iqm_table(table.iloc[:0], ["final_eval_return"])
     assert len(empty) == 0 and "seeds" in empty
 
 
