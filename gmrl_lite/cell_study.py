@@ -45,7 +45,7 @@ from gmrl_lite.stats import (
     probability_of_improvement,
     verdict,
 )
-from gmrl_lite.sweep import Spec, load, run_sweep
+from gmrl_lite.sweep import Spec, load, run_sweep, write_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "sweeps" / "robot_cell_study.toml"
@@ -471,7 +471,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument(
         "--report-only",
         action="store_true",
-        help="only rewrite the report tables from the finished runs",
+        help="only rewrite the tables and the report from the finished runs",
     )
     parser.add_argument(
         "--markdown",
@@ -485,9 +485,11 @@ def main(argv: list[str]) -> int:
         return 0
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
-    if not args.report_only:
-        spec = Spec.from_file(spec_path)
-        spec.out = ROOT / spec.out
+    spec = Spec.from_file(spec_path)
+    spec.out = ROOT / spec.out
+    if args.report_only:  # the finished runs' tables, e.g. of a sweep still running
+        write_tables(spec)
+    else:
         command = ["python", "-m", "gmrl_lite", "study", name, *argv]
         run_sweep(
             spec, workers=args.workers, progress=not args.no_progress, command=command

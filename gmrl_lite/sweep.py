@@ -539,7 +539,8 @@ def run_sweep(
 
 def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
     """Rebuild OUT/results.csv and OUT/curves.csv, in plan order, from the
-    finished run files; a planned run with no file keeps its existing rows."""
+    finished run files (a planned run with no file keeps its existing rows),
+    and PROVENANCE.json's count of finished runs."""
     runs = plan(spec) if runs is None else runs
     old_rows, old_curves = load(spec.out, missing_ok=True)
     old_rows = old_rows.set_index(old_rows["key"], drop=False)
@@ -578,6 +579,8 @@ def write_tables(spec: Spec, runs: list[Run] | None = None) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     write_table(spec.out / "results.csv", table)
     write_table(spec.out / "curves.csv", pd.DataFrame(curves))
+    if (path := spec.out / "PROVENANCE.json").exists():  # say how many the tables hold
+        write_json(path, {**json.loads(path.read_text()), "runs_finished": len(table)})
     return table
 
 
