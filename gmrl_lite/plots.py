@@ -20,7 +20,7 @@ from matplotlib import colors
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.legend import Legend
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import MaxNLocator, ScalarFormatter
 from matplotlib.transforms import blended_transform_factory
 
 from gmrl_lite.stats import iqm_band
@@ -151,6 +151,8 @@ def dress(
     if xlabel is not None:
         ax.set_xlabel(xlabel)
     ax.grid(alpha=0.3, axis=grid)
+    if isinstance(formatter := ax.yaxis.get_major_formatter(), ScalarFormatter):
+        formatter.set_useOffset(False)  # ticks read 2.08, not 0.001 and "+2.079"
     if empty and not ax.lines:
         no_data(ax, empty)
     return ax

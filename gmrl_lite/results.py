@@ -319,6 +319,8 @@ def plot_table(
         layout="constrained",
     )
     ax.set(xlabel=label(table.columns.name), ylabel=label(table.index.name))
+    if len(ax.get_ylabel()) <= 2:  # a Greek letter reads upright
+        ax.set_ylabel(ax.get_ylabel(), rotation=0, labelpad=12, va="center")
     ax.set_title(title, fontsize=10)
     a = table.to_numpy(float)
     if not a.size or not np.isfinite(a).any():

@@ -529,3 +529,18 @@ def test_the_summaries_behind_the_figures_take_no_or_one_row(toy_grid, rows):
     toy_grid.results["late"] = [0.0, np.nan, np.nan] if rows else np.nan
     m = toy_grid.metric("late", method="wogm")  # a run with no value: n = 0
     assert m["n"] == rows and (m["iqm"] == 0 if rows else np.isnan(m["iqm"]))
+
+
+def test_a_one_letter_axis_reads_upright_and_ticks_carry_no_offset():
+    table = pd.DataFrame(
+        [[1.0, 2.0], [3.0, 4.0]],
+        index=pd.Index([0.9, 0.99], name="zeta"),
+        columns=pd.Index([0.25, 0.5], name="lam"),
+    )
+    ax = readable(results.plot_table(table)).axes[0]
+    assert ax.get_ylabel() == "ζ" and ax.yaxis.label.get_rotation() == 0
+    fig, ax = plt.subplots(layout="constrained")
+    ax.plot([0, 1], [2.0791, 2.0795])
+    plots.dress(ax, "entropy")
+    fig.canvas.draw()
+    assert ax.yaxis.get_offset_text().get_text() == ""  # no "+2.079"
