@@ -107,9 +107,14 @@ def label(column: object) -> str:
 _METHOD_IDS = re.compile(r"(?<![\w-])(am-wgm|m-wgm|f-wgm|u-wgm|wogm)(?![\w-])")
 
 
+_BODIES = re.compile(r"(?<![\w×])(\d+)(?:x\1)+(?![\w×])")
+
+
 def method_names(text: str) -> str:
-    """`text` with each method id written as the paper does (m-wgm → M-WGM)."""
-    return _METHOD_IDS.sub(lambda m: m.group(1).upper(), text)
+    """`text` with each method id written as the paper does (m-wgm → M-WGM),
+    and each setting's hidden layers too (20x20x20 → 3×20)."""
+    text = _METHOD_IDS.sub(lambda m: m.group(1).upper(), text)
+    return _BODIES.sub(lambda m: f"{m.group(0).count('x') + 1}×{m.group(1)}", text)
 
 
 def panel_grid(

@@ -99,6 +99,8 @@ def test_method_ids_read_as_the_paper_writes_them():
         == "M-WGM lr=0.001 vs WOGM, AM-WGM"
     )
     assert method_names("swogm m-wgm2") == "swogm m-wgm2"  # only whole ids
+    assert method_names("m-wgm 20x20x20 λ=0.5") == "M-WGM 3×20 λ=0.5"
+    assert method_names("wogm 10x10, 10x20") == "WOGM 2×10, 10x20"  # equal layers only
     fig, ax = plt.subplots(layout="constrained")
     ax.plot([0, 1], label="f-wgm")
     legend = legend_below(fig)
