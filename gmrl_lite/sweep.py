@@ -17,11 +17,8 @@ record, whose rows count as finished.  OUT/PROVENANCE.json names each session.
 from __future__ import annotations
 
 import argparse
-import ast
 import dataclasses
 import hashlib
-import importlib
-import itertools
 import json
 import multiprocessing
 import os
@@ -30,210 +27,34 @@ import sys
 import tempfile
 import threading
 import time
-import tomllib
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from gmrl_lite.config import is_count, provenance, write_json, write_table
+from gmrl_lite.config import provenance, write_json, write_table
+from gmrl_lite.sweep_spec import Spec, SpecError, check, is_real, trainer_fields
 
-TRAINERS = ("robot-cell", "ppo", "notebook")
-DISTRIBUTIONS = ("uniform", "log_uniform", "int_uniform")
 MAX_RESTARTS = 2  # how often one sweep rebuilds a local pool a dying worker broke
-
-
-class SpecError(ValueError):
-    """A malformed sweep spec (or sweep option); the message names the entry."""
-
-
-def _require(ok: Any, message: str) -> None:
-    if not ok:
-        raise SpecError(message)
-
-
-@dataclass
-class Spec:
-    """What to sweep: see the module docstring."""
-
-    name: str
-    trainer: str
-    out: Path
-    seeds: list[int] = field(default_factory=lambda: [0])
-    base: dict[str, Any] = field(default_factory=dict)
-    grid: list[dict[str, list[Any]]] = field(default_factory=list)
-    sample: list[dict[str, Any]] = field(default_factory=list)
-    notebook: str | None = None
-    seed_block: int = 1
-    tables: bool = False
-
-    @classmethod
-    def from_file(cls, path: str | Path) -> Spec:
-        """Read a `.toml`, `.yaml` or `.yml` spec."""
-        path = Path(path)
-        _require(path.is_file(), f"spec file {path} does not exist")
-        _require(
-            path.suffix in (".toml", ".yaml", ".yml"),
-            f"spec file {path}: the suffix must be .toml, .yaml or .yml",
-        )
-        try:  # PyYAML comes with the course extra
-            yaml = None if path.suffix == ".toml" else importlib.import_module("yaml")
-            raw = (
-                yaml.safe_load(path.read_text())
-                if yaml
-                else tomllib.loads(path.read_text())
-            )
-        except Exception as err:  # the parsers' own errors name line and column
-            raise SpecError(f"spec file {path} does not parse: {err}") from err
-        return cls.from_dict(raw)
-
-    @classmethod
-    def from_dict(cls, raw: Any) -> Spec:
-        """A spec from its parsed file content (checked by `points`)."""
-        _require(isinstance(raw, dict), "a spec must be a table of keys (name, ...)")
-        keys = sorted(f.name for f in dataclasses.fields(cls))
-        if unknown := sorted(set(raw) - set(keys)):
-            raise SpecError(f"unknown spec key {unknown[0]!r}; allowed: {keys}")
-        for key in ("name", "trainer", "out"):
-            _require(key in raw, f"the spec needs {key!r}")
-        return cls(**{**raw, "name": str(raw["name"]), "out": Path(raw["out"])})
-
-    def points(self) -> list[dict[str, Any]]:
-        """Every run's overrides (base, block values, seed); SpecError names a bad entry."""
-        _require(
-            self.trainer in TRAINERS,
-            f"trainer must be one of {list(TRAINERS)}, got {self.trainer!r}",
-        )
-        fields, seeds, size = _fields(self), self.seeds, self.seed_block
-        _require(isinstance(self.base, dict), "base must be a table of field = value")
-        _require(
-            isinstance(seeds, list) and seeds and all(map(is_count, seeds)),
-            f"seeds must be a non-empty list of integers >= 0, got {seeds!r}",
-        )
-        _require(is_count(size, 1), f"seed_block must be an integer >= 1, got {size!r}")
-        _require(
-            self.trainer == "robot-cell" or (size == 1 and not self.tables),
-            "seed_block and tables are options of the robot-cell trainer",
-        )
-        _require(
-            self.grid or self.sample,
-            "the spec has no [[grid]] or [[sample]] block: nothing to run",
-        )
-        _check_fields("base", self.base, fields)
-        blocks = []
-        for k in ("grid", "sample"):
-            _require(
-                not isinstance(getattr(self, k), dict),
-                f"{k} must be a list of blocks ([[{k}]] in TOML)",
-            )
-            blocks += [(f"{k}[{i}]", b) for i, b in enumerate(getattr(self, k))]
-        runs: dict[str, dict[str, Any]] = {}  # blocks may overlap: one run each
-        for point in (p for where, b in blocks for p in _block(where, b, fields)):
-            for seed in seeds:
-                run = {**self.base, **point}
-                run.setdefault("seed", seed)
-                runs.setdefault(json.dumps(run, sort_keys=True), run)
-        return list(runs.values())
-
-
-def _check_fields(where: str, values: dict[str, Any], fields: dict[str, Any]) -> None:
-    for name in values:
-        _require(
-            name in fields,
-            f"{where}: unknown field {name!r}; fields are {sorted(fields)}",
-        )
-
-
-def _block(where: str, block: Any, fields: dict[str, Any]) -> list[dict[str, Any]]:
-    """The points of a grid block (its product) or a sample block (its draws)."""
-    if where.startswith("grid"):
-        _require(
-            isinstance(block, dict) and block,
-            f"{where} must be a non-empty table of field = [values]",
-        )
-        _check_fields(where, block, fields)
-        for name, values in block.items():
-            _require(
-                isinstance(values, list) and values,
-                f"{where}.{name} must be a non-empty list of values, got {values!r}",
-            )
-        return [
-            dict(zip(block, c, strict=True)) for c in itertools.product(*block.values())
-        ]
-    _require(isinstance(block, dict), f"{where} must be a table")
-    block = dict(block)
-    n, rng_seed = block.pop("samples", None), block.pop("sample_seed", 0)
-    _require(is_count(n, 1), f"{where}.samples must be an integer >= 1, got {n!r}")
-    _require(block, f"{where} samples no field")
-    _check_fields(where, block, fields)
-    rng = np.random.default_rng(rng_seed)
-    draws = {name: _sampler(f"{where}.{name}", s, rng) for name, s in block.items()}
-    return [{name: draw() for name, draw in draws.items()} for _ in range(n)]
-
-
-def _sampler(where: str, spec: Any, rng: np.random.Generator) -> Callable[[], Any]:
-    if isinstance(spec, list):
-        _require(spec, f"{where}: an empty list of choices")
-        return lambda: spec[int(rng.integers(len(spec)))]
-    _require(
-        isinstance(spec, dict) and len(spec) == 1 and [*spec][0] in DISTRIBUTIONS,
-        f"{where} must be a list of choices or one of "
-        f"{{uniform|log_uniform|int_uniform = [low, high]}}, got {spec!r}",
-    )
-    [(kind, bounds)] = spec.items()
-    ok = isinstance(bounds, list) and len(bounds) == 2 and all(map(_number, bounds))
-    _require(
-        ok and bounds[0] < bounds[1] and (kind != "log_uniform" or bounds[0] > 0),
-        f"{where}: {kind} needs [low, high] with low < high (and low > 0 for "
-        f"log_uniform), got {bounds!r}",
-    )
-    low, high = bounds
-    if kind == "uniform":
-        return lambda: round(float(rng.uniform(low, high)), 6)
-    if kind == "log_uniform":
-        return lambda: float(f"{np.exp(rng.uniform(np.log(low), np.log(high))):.6g}")
-    return lambda: int(rng.integers(int(low), int(high) + 1))
-
-
-def _number(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool)
 
 
 def _tuples(values: dict[str, Any]) -> dict[str, Any]:
     return {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
 
 
-def _fields(spec: Spec) -> dict[str, Any]:
-    """The trainer's config fields (a notebook's parameters, with their defaults)."""
-    if spec.trainer == "robot-cell":
-        from gmrl_lite.a2c import A2CConfig as config
-    elif spec.trainer == "ppo":
-        from gmrl_lite.ppo import Config as config
-    else:
-        import papermill
-
-        _require(spec.notebook, 'trainer "notebook" needs notebook = "path.ipynb"')
-        _require(Path(spec.notebook).is_file(), f"notebook {spec.notebook} is missing")
-        found = papermill.inspect_notebook(str(spec.notebook))
-        _require(found, f"notebook {spec.notebook} has no cell tagged parameters")
-        return {name: ast.literal_eval(p["default"]) for name, p in found.items()}
-    return dict.fromkeys(f.name for f in dataclasses.fields(config))
-
-
 def _resolve(spec: Spec, point: dict[str, Any]) -> dict[str, Any]:
     """The full, validated config of a run (ValueError on a bad value)."""
     if spec.trainer == "notebook":
-        defaults = _fields(spec)
+        defaults = trainer_fields(spec)
         for name, value in point.items():
             default = defaults[name]
             if type(value) is not type(default) and not (
-                _number(value) and _number(default)
+                is_real(value) and is_real(default)
             ):
                 raise ValueError(
                     f"{name} must be like its default {default!r} "
@@ -458,11 +279,11 @@ def run_sweep(
     """Run every unfinished run of `spec` on `executor` ("local" or "dask://host:port";
     a pool a dying local worker broke is rebuilt, MAX_RESTARTS times); returns the
     results table.  `dry_run`: check the spec and list the runs, run nothing."""
-    _require(
+    check(
         executor == "local" or executor.startswith("dask://"),
         f"executor must be 'local' or 'dask://host:port', got {executor!r}",
     )
-    _require(workers is None or workers >= 1, f"workers must be >= 1, got {workers}")
+    check(workers is None or workers >= 1, f"workers must be >= 1, got {workers}")
     runs, out, workers = plan(spec), spec.out, workers or os.cpu_count() or 1
     done = finished_keys(out, runs)
     todo = [r for r in runs if r.key not in done]

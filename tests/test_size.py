@@ -1,0 +1,12 @@
+"""The library stays "lite": no module over 600 lines (issue 19).  The
+total's target (<= 5,500 lines) is not met yet (8,500)."""
+
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "gmrl_lite"
+
+
+def test_no_module_is_over_600_lines():
+    sizes = {p: len(p.read_text().splitlines()) for p in PACKAGE.rglob("*.py")}
+    over = {str(p.relative_to(PACKAGE)): n for p, n in sizes.items() if n > 600}
+    assert over == {}, f"modules over 600 lines: {over}"
