@@ -4,6 +4,7 @@ They print figures measured side by side in one process and end with
 
 from __future__ import annotations
 
+import statistics
 from collections.abc import Callable
 
 
@@ -15,3 +16,8 @@ def rounds(measure: dict[str, Callable[[], float]], repeats: int) -> dict[str, l
         for key, fn in measure.items():
             out[key].append(fn())
     return out
+
+
+def medians(measure: dict[str, Callable[[], float]], repeats: int) -> dict[str, float]:
+    """The median of each measurement over interleaved `rounds`."""
+    return {k: statistics.median(v) for k, v in rounds(measure, repeats).items()}

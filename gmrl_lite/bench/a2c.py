@@ -1,16 +1,16 @@
 """`python -m gmrl_lite bench a2c`: what stepping many seeds at once buys.
 
-For each batch size S, S seeds trained as one batched network (one `train`
-call with `block` = the S seeds) against the same S seeds one at a time, in
-alternating rounds in one process, so a shared machine's drifts hit both
-alike: training cell-steps per second summed over the runs, and their ratio
-(the median over rounds).  The last line is `a2c_batch_speedup=<first S>`.
+For each batch size S: S seeds trained as one batched network (one `train`
+call, `block` = the S seeds) against the same S seeds one at a time, in
+alternating rounds: training cell-steps per second summed over the runs and
+their ratio (median over rounds).  Last line: `a2c_batch_speedup=<first S>`.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import operator
 import statistics
 import time
 from functools import partial
@@ -34,10 +34,11 @@ def cell_steps_per_second(config: A2CConfig, blocks: list[tuple[int, ...]]) -> f
 def main(argv: list[str] | None = None) -> int:
     """Print the table and the speedup line; returns 0."""
     parser = argparse.ArgumentParser(prog="python -m gmrl_lite bench a2c")
-    parser.add_argument("--sizes", default="10,50", help="batch sizes S, comma list")
-    parser.add_argument("--episodes", type=int, default=200, help="episodes per run")
-    parser.add_argument("--repeats", type=int, default=3, help="rounds (median)")
-    parser.add_argument("--method", default="m-wgm", choices=METHODS)
+    add = parser.add_argument
+    add("--sizes", default="10,50", help="batch sizes S, comma list")
+    add("--episodes", type=int, default=200, help="episodes per run")
+    add("--repeats", type=int, default=3, help="rounds (median)")
+    add("--method", default="m-wgm", choices=METHODS)
     args = parser.parse_args(argv)
     sizes = [int(s) if s.isdigit() else 0 for s in args.sizes.split(",")]
     if min(*sizes, args.episodes, args.repeats) < 1:
@@ -45,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     config = A2CConfig(method=args.method, episodes=args.episodes, test_episodes=0)
     train(config, progress=False)  # warm up
     print(
-        f"A2C on the robot cell, {args.method}, {config.num_envs} cells per run, {args.episodes} training episodes per run, 1 torch thread; median of {args.repeats} alternating rounds"
+        f"A2C on the robot cell, {args.method}, {config.num_envs} cells per run, "
+        f"{args.episodes} training episodes per run, 1 torch thread; "
+        f"median of {args.repeats} alternating rounds"
     )
     print(f"{'S':>4} {'batch steps/s':>14} {'one at a time':>14} {'speedup':>8}")
     speedups = []
@@ -53,9 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         blocks = {"batch": [tuple(range(S))], "single": [(s,) for s in range(S)]}
         speed = partial(cell_steps_per_second, config)
         t = rounds({k: partial(speed, b) for k, b in blocks.items()}, args.repeats)
-        speedups.append(
-            statistics.median(b / s for b, s in zip(*t.values(), strict=True))
-        )
+        speedups.append(statistics.median(map(operator.truediv, *t.values())))
         batch, single = (statistics.median(v) for v in t.values())
         print(f"{S:>4} {batch:>14,.0f} {single:>14,.0f} {speedups[-1]:>8.2f}")
     print(f"one run alone: {single:,.0f} cell-steps/s")

@@ -1,21 +1,20 @@
 """`python -m gmrl_lite bench env`: steps per second of the robot cell beside
-`CartPole-v1`, in one process: the single env (`gym.make`, as a user gets
-it) and the numpy vector envs at N = 1, 64, 1024 (cell-steps per second).
-Medians of interleaved repeats; 64 actions are drawn in advance so only
-stepping is timed.  The last line is `robot_cell_vs_cartpole=<single env>`.
+`CartPole-v1` in one process: the single env (`gym.make`, as a user gets it)
+and the numpy vector envs at N = 1, 64, 1024 (cell-steps per second), medians
+of interleaved repeats, 64 actions drawn in advance so that only stepping is
+timed.  Last line: `robot_cell_vs_cartpole=<single env>`.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 from functools import partial
 
 import gymnasium as gym
 
 import gmrl_lite.envs  # noqa: F401  (registers gmrl_lite/RobotCell-v0)
-from gmrl_lite.bench import rounds
+from gmrl_lite.bench import medians
 
 ENVS = ("gmrl_lite/RobotCell-v0", "CartPole-v1")
 
@@ -42,22 +41,20 @@ def main(argv: list[str]) -> int:
     """Print the table and the ratio line; returns 0."""
     parser = argparse.ArgumentParser(prog="python -m gmrl_lite bench env")
     parser.add_argument("--repeats", type=int, default=5, help="runs (median)")
-    parser.add_argument("--steps", type=int, default=20000, help="single-env steps")
+    parser.add_argument("--steps", type=int, default=20000, help="env steps")
     args = parser.parse_args(argv)
     if args.repeats < 1 or args.steps < 1:
         parser.error("--repeats and --steps must be >= 1")
-    print(
-        f"{'':12s} {'N':>5s} {'RobotCell-v0':>14s} {'CartPole-v1':>14s} {'ratio':>7s}"
-    )
+    print(f"{'':12s} {'N':>5s} {ENVS[0][10:]:>14s} {ENVS[1]:>14s} {'ratio':>7s}")
     ratios = []
     for n in (0, 1, 64, 1024):
         steps = max(50, args.steps // max(1, n // 8)) if n else args.steps
         runs = {e: partial(steps_per_second, e, n, steps) for e in ENVS}
-        cell, cart = (statistics.median(v) for v in rounds(runs, args.repeats).values())
+        cell, cart = medians(runs, args.repeats).values()
         ratios.append(cell / cart)
         name = "vector env" if n else "single env"
         print(
-            f"{name:12s} {max(n, 1):5d} {cell:14,.0f} {cart:14,.0f} {cell / cart:7.2f}"
+            f"{name:12s} {max(n, 1):5d} {cell:14,.0f} {cart:14,.0f} {ratios[-1]:7.2f}"
         )
     print("(environment steps per second; vector env: cell-steps per second)")
     print(f"robot_cell_vs_cartpole={ratios[0]:.2f}")

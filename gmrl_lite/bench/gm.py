@@ -2,27 +2,27 @@
 thread.  (a–c) Every method against `torch.optim.Adam(foreach=True)` on the
 same parameters and gradients: the robot-cell A2C network, a 2×96 PPO
 actor-critic, a 1M-parameter MLP.  (d) 20 robot-cell networks (10 seeds × 2
-robots) in one `GMAdam(runs=20)` against 20 `GMAdam`s.  Medians over
-interleaved repeats; the last lines are `gm_step_ratio_max=<worst of a–c>`
-and `gm_ensemble_speedup=<worst of d>`.
+robots) in one `GMAdam(runs=20)` against 20 `GMAdam`s.  Medians of
+interleaved repeats; last lines: `gm_step_ratio_max=<worst of a–c>` and
+`gm_ensemble_speedup=<worst of d>`.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
+import itertools
 import time
 from functools import partial
 
 import torch
 
-from gmrl_lite.bench import rounds
+from gmrl_lite.bench import medians
 from gmrl_lite.optim import METHODS, GMAdam
 
 
 def linear(*sizes: int) -> list[tuple[int, ...]]:
     """The weight and bias shapes of a stack of `torch.nn.Linear` layers."""
-    return [s for a, b in zip(sizes, sizes[1:], strict=False) for s in ((b, a), (b,))]
+    return [s for a, b in itertools.pairwise(sizes) for s in ((b, a), (b,))]
 
 
 NETWORKS = {  # parameter shapes: all an optimizer step sees
@@ -63,8 +63,9 @@ def median_seconds(opts: dict[str, list], repeats: int, budget: float) -> dict:
         seconds_per_step(o, 3)
     first = seconds_per_step(next(iter(opts.values())), 10)
     steps = max(5, int(budget / max(first, 1e-7) / (repeats * len(opts))))
-    step = {k: partial(seconds_per_step, o, steps) for k, o in opts.items()}
-    return {k: statistics.median(v) for k, v in rounds(step, repeats).items()}
+    return medians(
+        {k: partial(seconds_per_step, o, steps) for k, o in opts.items()}, repeats
+    )
 
 
 def bench_network(name: str, repeats: int, budget: float) -> list[tuple]:
@@ -96,9 +97,10 @@ def bench_ensemble(repeats: int, budget: float, runs: int = 20) -> list[tuple]:
 def main(argv: list[str] | None = None) -> int:
     """Print the table and the two ratio lines; returns 0."""
     parser = argparse.ArgumentParser(prog="python -m gmrl_lite bench gm")
-    parser.add_argument("--repeats", type=int, default=7, help="repeats (median)")
-    parser.add_argument("--seconds", type=float, default=6.0, help="budget per network")
-    parser.add_argument("--networks", nargs="+", default=[*NETWORKS], choices=NETWORKS)
+    add = parser.add_argument
+    add("--repeats", type=int, default=7, help="repeats (median)")
+    add("--seconds", type=float, default=6.0, help="budget per network")
+    add("--networks", nargs="+", default=[*NETWORKS], choices=NETWORKS)
     args = parser.parse_args(argv)
     if args.repeats < 1 or args.seconds <= 0:
         parser.error("--repeats must be >= 1 and --seconds > 0")
@@ -110,9 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     ensemble = bench_ensemble(reps, budget)
     for case, n, method, seconds, ratio in nets + ensemble:
         print(f"{case:<11} {n:>9} {method:<7} {seconds * 1e6:>10.1f} {ratio:>8.2f}")
-    print(
-        "(a-c: GM / Adam(foreach) time; ensemble: 20 separate GMAdams / one GMAdam(runs=20))"
-    )
+    print("(a-c: GM / Adam(foreach) time; ensemble: 20 GMAdams / one GMAdam(runs=20))")
     print(f"gm_step_ratio_max={max(r[4] for r in nets if r[2] != 'adam'):.3f}")
     print(f"gm_ensemble_speedup={min(r[4] for r in ensemble):.2f}")
     return 0

@@ -2,14 +2,12 @@
 
 Both get the same hyperparameters (``PRESETS["sb3-cartpole"]``: rl-zoo's
 ``CartPole-v1``; ``PRESETS["sb3-mujoco"]``: its MuJoCo defaults, normalised,
-on InvertedDoublePendulum) on ``--seeds`` seeds, run interleaved (ours, SB3,
-our M-WGM, ...) in one process and torch thread.  Per set: the median ratio
-of steps per second (whole ``learn()``/``train``), the final evaluation
-returns (deterministic, 10 episodes) with a one-sided Mann-Whitney test of
-"ours is worse", and GM's overhead ``1 - sps_mwgm / sps_wogm``.  SB3 resets a
-finished sub-env in the same step (Gymnasium 1.x: the next) and steps
-CartPole in a DummyVecEnv.  The last line is ``ppo_sps_vs_sb3=<the smaller
-set ratio>``.
+on InvertedDoublePendulum), run interleaved (ours, SB3, our M-WGM) per seed in
+one process and torch thread.  Per set: the median ratio of steps per second,
+the final evaluation returns (deterministic, 10 episodes) with a one-sided
+Mann-Whitney test of "ours is worse", and GM's overhead ``1 - sps_mwgm /
+sps_wogm``.  SB3 resets a finished sub-env in the same step (Gymnasium 1.x:
+the next).  Last line: ``ppo_sps_vs_sb3=<the smaller set ratio>``.
 """
 
 from __future__ import annotations
@@ -36,10 +34,12 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
     """SB3 PPO arguments equal to a gmrl_lite Config (schedules included)."""
     from torch import nn
 
-    def schedule(value: float, on: bool):
+    def schedule(value: float, on: bool) -> Any:
         return (lambda progress: progress * value) if on else value
 
     net = [cfg.hidden] * cfg.layers
+    policy = dict(net_arch=dict(pi=net, vf=net), activation_fn=nn.Tanh)
+    policy.update(ortho_init=cfg.ortho_init, log_std_init=cfg.log_std_init)
     return dict(
         n_steps=cfg.num_steps,
         batch_size=cfg.minibatch_size,
@@ -54,12 +54,7 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
         max_grad_norm=cfg.max_grad_norm,
         normalize_advantage=cfg.norm_adv,
         target_kl=cfg.target_kl,
-        policy_kwargs=dict(
-            net_arch=dict(pi=net, vf=net),
-            activation_fn=nn.Tanh,
-            ortho_init=cfg.ortho_init,
-            log_std_init=cfg.log_std_init,
-        ),
+        policy_kwargs=policy,
     )
 
 
@@ -108,16 +103,18 @@ def compare(name: str, seeds: int, steps: int) -> float:
         runs.append((run_ours(wogm), run_sb3(wogm), run_ours(mwgm)))
         (ours, r), (sb3, r3), (gm, _) = runs[-1]
         say(
-            f"{name} seed {seed}: ours {ours:.0f} sps, return {r:.1f}; sb3 {sb3:.0f} sps, return {r3:.1f}; m-wgm {gm:.0f} sps"
+            f"{name} seed {seed}: ours {ours:.0f} sps, return {r:.1f}; "
+            f"sb3 {sb3:.0f} sps, return {r3:.1f}; m-wgm {gm:.0f} sps"
         )
     ratio = statistics.median(ours[0] / sb3[0] for ours, sb3, _ in runs)
     overhead = statistics.median(1 - gm[0] / ours[0] for ours, _, gm in runs)
     ours, sb3 = ([run[k][1] for run in runs] for k in (0, 1))
     same = len(set(ours + sb3)) == 1
     p = 1.0 if same else float(mannwhitneyu(ours, sb3, alternative="less").pvalue)
-    worse = "no worse" if p >= 0.05 else "WORSE"
     say(
-        f"{name}: ppo_sps_vs_sb3 {ratio:.2f} (median of {seeds}), return ours {np.mean(ours):.1f} vs sb3 {np.mean(sb3):.1f} (p ours worse {p:.3f}: {worse}), gm_overhead {overhead:+.1%}"
+        f"{name}: ppo_sps_vs_sb3 {ratio:.2f} (median of {seeds}), return ours "
+        f"{np.mean(ours):.1f} vs sb3 {np.mean(sb3):.1f} (p ours worse {p:.3f}: "
+        f"{'no worse' if p >= 0.05 else 'WORSE'}), gm_overhead {overhead:+.1%}"
     )
     return ratio
 
@@ -125,17 +122,15 @@ def compare(name: str, seeds: int, steps: int) -> float:
 def main(argv: list[str] | None = None) -> int:
     """Print a line per run and per set, then the ratio line; returns 0."""
     p = argparse.ArgumentParser(prog="python -m gmrl_lite bench ppo")
-    p.add_argument("--seeds", type=int, default=5, help="seeds per library and set")
-    p.add_argument("--cartpole-steps", type=int, default=100_000)
-    p.add_argument("--mujoco-steps", type=int, default=100_000)
-    p.add_argument("--sets", default="cartpole,mujoco", help="comma list of sets")
-    p.add_argument("--quick", action="store_true", help="tiny budgets (smoke test)")
+    p.add_argument("--seeds", type=int, default=5, help="seeds per set")
+    p.add_argument("--steps", type=int, default=100_000, help="steps per run")
+    p.add_argument("--sets", nargs="+", default=[*SETS], choices=SETS)
+    p.add_argument("--quick", action="store_true", help="4096 steps (smoke test)")
     args = p.parse_args(argv)
-    sets = [s for s in args.sets.split(",") if s]
-    if not sets or not set(sets) <= set(SETS) or args.seeds < 1:
-        p.error(f"--sets must name some of {list(SETS)} and --seeds be >= 1")
-    steps = {"cartpole": args.cartpole_steps, "mujoco": args.mujoco_steps}
+    if min(args.seeds, args.steps) < 1:
+        p.error("--seeds and --steps must be >= 1")
     torch.set_num_threads(1)
-    ratio = min(compare(s, args.seeds, 4096 if args.quick else steps[s]) for s in sets)
+    steps = 4096 if args.quick else args.steps
+    ratio = min(compare(s, args.seeds, steps) for s in args.sets)
     print(f"ppo_sps_vs_sb3={ratio:.2f}")
     return 0
