@@ -30,36 +30,30 @@ class Task:
     y_test: Tensor
 
 
-def make_task(
-    seed: int = 0,
-    *,
-    dim: int = 8,
-    n_train: int = 512,
-    n_test: int = 256,
-    teacher_hidden: int = 16,
-    noise: float = 0.05,
-) -> Task:
-    """Inputs x ~ N(0, I) in `dim` dimensions, targets y = teacher(x) + noise,
-    with a fixed random teacher `dim → teacher_hidden → 1` (tanh)."""
+DIM, N_TRAIN, N_TEST, TEACHER_HIDDEN, NOISE = 8, 512, 256, 16, 0.05
+"""The task: input dimensions, train and test sizes, teacher units, label noise."""
+
+
+def make_task(seed: int = 0) -> Task:
+    """Inputs x ~ N(0, I) in DIM dimensions, targets y = teacher(x) + noise,
+    with a fixed random teacher `DIM → TEACHER_HIDDEN → 1` (tanh)."""
     g = torch.Generator().manual_seed(10_000 + seed)
-    w1 = torch.randn(dim, teacher_hidden, generator=g) / dim**0.5
-    w2 = torch.randn(teacher_hidden, 1, generator=g) / teacher_hidden**0.5
-    x = torch.randn(n_train + n_test, dim, generator=g)
+    w1 = torch.randn(DIM, TEACHER_HIDDEN, generator=g) / DIM**0.5
+    w2 = torch.randn(TEACHER_HIDDEN, 1, generator=g) / TEACHER_HIDDEN**0.5
+    x = torch.randn(N_TRAIN + N_TEST, DIM, generator=g)
     y = torch.tanh(2.0 * x @ w1) @ w2
-    y = y + noise * torch.randn(y.shape, generator=g)
-    return Task(x[:n_train], y[:n_train], x[n_train:], y[n_train:])
+    y = y + NOISE * torch.randn(y.shape, generator=g)
+    return Task(x[:N_TRAIN], y[:N_TRAIN], x[N_TRAIN:], y[N_TRAIN:])
 
 
-def make_student(
-    seed: int = 0, *, dim: int = 8, hidden: tuple[int, ...] = (10, 10)
-) -> nn.Sequential:
-    """The student: `dim → 10 → 10 → 1` with Sigmoid activations (the paper's
+def make_student(seed: int = 0) -> nn.Sequential:
+    """The student: `DIM → 10 → 10 → 1` with Sigmoid activations (the paper's
     2 × 10 body).  Its layers are named "0.weight", "0.bias", "2.weight", ..."""
     torch.manual_seed(seed)
-    sizes = (dim, *hidden)
-    pairs = zip(sizes[:-1], sizes[1:], strict=True)
-    layers = [m for a, b in pairs for m in (nn.Linear(a, b), nn.Sigmoid())]
-    return nn.Sequential(*layers, nn.Linear(sizes[-1], 1))
+    layers = [
+        m for a, b in ((DIM, 10), (10, 10)) for m in (nn.Linear(a, b), nn.Sigmoid())
+    ]
+    return nn.Sequential(*layers, nn.Linear(10, 1))
 
 
 def _batches(task: Task, batch_size: int, seed: int):
@@ -152,19 +146,14 @@ def train_supervised(
         with torch.no_grad():
             test_loss = nn.functional.mse_loss(model(task.x_test), task.y_test)
             changed = _flat(params) != before
-            masked = (
-                _flat([opt.state[p].get("mask", torch.ones_like(p)) for p in params])
-                == 0
-            )
+            masks = [opt.state[p].get("mask", torch.ones_like(p)) for p in params]
+            masked = _flat(masks) == 0
         n_masked = int(masked.sum())
         meas = opt.measurements()
         row = dict(step=step, epoch=epoch, method=method, loss=loss.item())
         row["test_loss"] = float(test_loss)
         row.update({k: meas[k] for k in ("lam", "eta", "update_abs_sum")})
-        for column, key in (
-            ("active", "active_mask"),
-            ("mean_momentum", "mean_momentum"),
-        ):
+        for column, key in (("active", "active_mask"), ("mean_momentum",) * 2):
             row[column] = sum(m[key] * m["numel"] for m in meas["layers"]) / numel
         row["moved"] = int(changed.sum()) / numel
         row["masked_moved"] = (
