@@ -15,6 +15,7 @@ import csv
 import dataclasses
 import inspect
 import io
+import itertools
 import json
 import math
 import os
@@ -38,15 +39,14 @@ def field_docs(cls: type) -> dict[str, str]:
         if not dataclasses.is_dataclass(klass):
             continue
         body = ast.parse(textwrap.dedent(inspect.getsource(klass))).body[0].body
-        for node, nxt in zip(body, body[1:], strict=False):
-            if (
-                isinstance(node, ast.AnnAssign)
-                and isinstance(node.target, ast.Name)
-                and isinstance(nxt, ast.Expr)
-                and isinstance(nxt.value, ast.Constant)
-                and isinstance(nxt.value.value, str)
-            ):
-                docs[node.target.id] = " ".join(nxt.value.value.split())
+        for node, nxt in itertools.pairwise(body):
+            doc = (
+                ast.get_docstring(ast.Module([nxt], []))
+                if isinstance(nxt, ast.Expr)
+                else None
+            )
+            if isinstance(node, ast.AnnAssign) and doc is not None:
+                docs[node.target.id] = " ".join(doc.split())
     return docs
 
 
@@ -59,26 +59,21 @@ def _parse_bool(text: str) -> bool:
 
 
 def _parser_for(annotation: Any) -> Any:
-    """A string → value converter for a field annotation."""
+    """A string → value converter for a field annotation: bool, int, float,
+    str, a tuple of sizes ("20x20" or "20,20") or a union with None."""
     if annotation is bool:
         return _parse_bool
-    if annotation in (int, float, str):
-        return annotation
-    args = typing.get_args(annotation)
     if typing.get_origin(annotation) is tuple:
         return lambda s: tuple(int(x) for x in s.replace("x", ",").split(",") if x)
-    if not args:
-        return str
+    if not (args := typing.get_args(annotation)):
+        return annotation
 
     def convert(s: str) -> Any:  # a union such as `float | None` or `int | str`
         if s.lower() == "none" and type(None) in args:
             return None
-        for kind in (int, float):
-            if kind in args:
-                with contextlib.suppress(ValueError):
-                    return kind(s)
-        if str in args:
-            return s
+        for kind in (k for k in (int, float, str) if k in args):
+            with contextlib.suppress(ValueError):
+                return kind(s)
         raise ValueError(s)
 
     return convert
@@ -222,22 +217,17 @@ def provenance(command: list[str] | None = None) -> dict[str, Any]:
     }
 
 
-def require(config: Any, rules: dict[str, tuple[bool, str]]) -> None:
-    """ValueError naming the first field of `config` whose rule fails:
-    `rules` maps a field to (whether its value is allowed, what is allowed)."""
-    for name, (ok, allowed) in rules.items():
-        if not ok:
-            raise ValueError(f"{name} must be {allowed}, got {getattr(config, name)!r}")
-
-
 def check_fields(config: Any, names: dict[str, str], **rules: tuple[bool, str]) -> None:
-    """`require` with the rules of `KINDS`: `names` maps a kind (a key of
-    KINDS, e.g. "an integer >= 1") to the space-separated fields it covers;
-    `rules` adds field-specific ones (checked first)."""
+    """ValueError naming the first field of `config` whose rule fails: `rules`
+    maps a field to (whether its value is allowed, what is allowed), checked
+    first; `names` maps a kind of `KINDS` (e.g. "an integer >= 1") to the
+    space-separated fields it covers."""
     for kind, fields in names.items():
         for name in fields.split():
             rules[name] = (KINDS[kind](getattr(config, name)), kind)
-    require(config, rules)
+    for name, (ok, allowed) in rules.items():
+        if not ok:
+            raise ValueError(f"{name} must be {allowed}, got {getattr(config, name)!r}")
 
 
 def is_count(value: Any, low: int = 0) -> bool:
@@ -326,7 +316,7 @@ class GMConfig:
 
         from gmrl_lite.optim import METHODS, GMAdam
 
-        require(self, {"method": (self.method in METHODS, f"one of {METHODS}")})
+        check_fields(self, {}, method=(self.method in METHODS, f"one of {METHODS}"))
         GMAdam([torch.zeros(1, requires_grad=True)], **self.optimizer_kwargs())
 
     def gm_kwargs(self) -> dict[str, Any]:

@@ -85,11 +85,9 @@ def notebook_title(notebook: str | Path | dict) -> str:
     is_dict = isinstance(notebook, dict)
     nb = notebook if is_dict else json.loads(Path(notebook).read_text())
     for cell in nb.get("cells", []):
-        if cell.get("cell_type") == "markdown":
-            source = "".join(cell["source"])  # a string, or a list of lines
-            heading = re.search(r"^#{1,6}\s+(.+?)\s*#*\s*$", source, re.MULTILINE)
-            if heading:
-                return heading.group(1)
+        source = "".join(cell["source"]) if cell.get("cell_type") == "markdown" else ""
+        if heading := re.search(r"^#{1,6}\s+(.+?)\s*#*\s*$", source, re.MULTILINE):
+            return heading.group(1)
     return "untitled" if is_dict else Path(notebook).stem
 
 

@@ -66,17 +66,12 @@ def _resolve(spec: Spec, point: dict[str, Any]) -> dict[str, Any]:
 
         config = dataclasses.asdict(ppo.make_config(**point))
         return json.loads(json.dumps(config, default=list))
-    import torch
-
-    from gmrl_lite.a2c import A2CConfig
-    from gmrl_lite.optim import GMAdam
+    from gmrl_lite.a2c import A2CConfig  # checks every field, GMAdam's included
 
     values, size = _tuples(point), spec.seed_block
     seed = values.get("seed", 0)
     block = (s for s in {*spec.seeds, seed} if s // size == seed // size)
     config = A2CConfig(**{**values, "block": tuple(sorted(block))})
-    # the GM settings are checked by the optimizer: build one on a dummy tensor
-    GMAdam([torch.zeros(1, requires_grad=True)], **config.optimizer_kwargs())
     return json.loads(json.dumps(dataclasses.asdict(config)))
 
 
@@ -178,22 +173,13 @@ def execute(
         curve += [{k: e[k] for k in ("global_step", "eval_return")} for e in evals]
         outs = [(_flat(summary), json.loads(json.dumps(curve)))]
     else:
-        import papermill
-
+        from gmrl_lite.course import execute as execute_notebook
         from gmrl_lite.notebook import read_records
 
         path = Path(config["notebook"]).resolve()
         with tempfile.TemporaryDirectory() as tmp:
-            executed = Path(tmp) / path.name
-            papermill.execute_notebook(
-                str(path),
-                str(executed),
-                parameters=config["parameters"],
-                cwd=str(path.parent),
-                progress_bar=False,
-                kernel_name="python3",
-            )
-            outs = [(_flat(read_records(executed)), [])]
+            execute_notebook(path, Path(tmp) / path.name, config["parameters"])
+            outs = [(_flat(read_records(Path(tmp) / path.name)), [])]
     seconds, host = (time.perf_counter() - started) / len(runs), socket.gethostname()
     return [dict(summary=s, curve=c, seconds=seconds, host=host) for s, c in outs]
 
