@@ -17,8 +17,14 @@ from gmrl_lite.envs.cell_rules import LOCKED_OCCUPANCIES, WP1, WP2, decode_occup
 
 COLORS = {WP1: "#1f77b4", WP2: "#ff7f0e"}
 _SYMBOL = {0: " . ", WP1: "WP1", WP2: "WP2"}
-_BOXES = {"S1": (5, 4), "S2": (7.5, 4), "S3": (10, 4)}
-_BOXES.update({"IN1": (5, 7), "IN2": (7.5, 7), "OUT": (7.5, 0.8)})
+# The drawing's layout on a 16 x 9 grid (30 px a unit): the lower-left corner
+# of each 1 x 1 box, the robots' x and the counters' bars.  Every text is
+# 13 pt at 80 dpi, so >= 9 pt where notebook 02 shows the frame.
+_BOXES = {"IN1": (5, 6.7), "IN2": (7.5, 6.7), "S1": (5, 4.2), "S2": (7.5, 4.2)}
+_BOXES.update({"S3": (10, 4.2), "OUT": (7.5, 1.4)})
+_ROBOTS = ((1.3, "SCARA"), (13.3, "6-axis"))
+_BAR_X, _BAR_W, _BAR_Y = 12.0, 3.7, (1.9, 1.0)
+_TEXT = dict(ha="center", va="top", fontsize=13)
 
 
 def frame(mode: str, tables: Any, state: int, steps: int) -> str | np.ndarray:
@@ -36,64 +42,56 @@ def render_ansi(
     s1, s2, s3 = (_SYMBOL[int(c)] for c in occupancy)
     lock = "  LOCKED" if tuple(occupancy) in LOCKED_OCCUPANCIES else ""
     return (
-        f"step {steps:4d}   WP1 {delivered[0]:3d}/{target}   WP2 {delivered[1]:3d}/{target}{lock}\n"
+        f"step {steps:4d}   WP1 {delivered[0]:3d}/{target}   "
+        f"WP2 {delivered[1]:3d}/{target}{lock}\n"
         f"IN1(WP1) -> [S1 {s1}] -> [S2 {s2}] -> [S3 {s3}]   IN2(WP2) -> S2\n"
         f"SCARA   WP1: S1 S2 S3 OUT   WP2: S2 S3 S1 OUT   6-axis\n"
     )
 
 
 def render_rgb(
-    occupancy: Sequence[int],
-    delivered: Sequence[int],
-    target: int,
-    steps: int,
-    *,
-    width: int = 480,
-    height: int = 270,
+    occupancy: Sequence[int], delivered: Sequence[int], target: int, steps: int
 ) -> np.ndarray:
-    """The cell as an RGB image, uint8 (height, width, 3)."""
+    """The cell as an RGB image, uint8 (270, 480, 3)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle, FancyBboxPatch, Rectangle
 
-    fig = Figure(figsize=(width / 80, height / 80), dpi=80)
+    fig = Figure(figsize=(6, 3.375), dpi=80)
     canvas = FigureCanvasAgg(fig)
-    ax = fig.add_axes((0, 0, 1, 1))
-    ax.set_xlim(0, 16)
-    ax.set_ylim(0, 9)
+    ax = fig.add_axes((0, 0, 1, 1), xlim=(0, 16), ylim=(0, 9))
     ax.set_axis_off()
     locked = tuple(int(c) for c in occupancy) in LOCKED_OCCUPANCIES
-    hatch = dict(color="#dddddd", hatch="//", fill=False, lw=0)
-    ax.add_patch(Rectangle((4.2, 3.3), 7.6, 2.6, **hatch))
-    small = dict(ha="center", va="top", fontsize=8)
+    shared = dict(color="#dddddd", hatch="//", fill=False, lw=0)
+    ax.add_patch(Rectangle((4.4, 3.9), 7.2, 1.6, **shared))  # the shared area
+    pieces = dict(zip(("S1", "S2", "S3"), occupancy, strict=True), IN1=WP1, IN2=WP2)
     for name, (x, y) in _BOXES.items():
         edge = "red" if locked and name.startswith("S") else "black"
         style = dict(boxstyle="round,pad=0.1", fc="white", ec=edge, lw=2)
         ax.add_patch(FancyBboxPatch((x, y), 1.0, 1.0, **style))
-        ax.text(x + 0.5, y - 0.35, name, **small)
-    for name, piece in zip(("S1", "S2", "S3"), occupancy, strict=True):
-        x, y = _BOXES[name]
-        if piece:
-            ax.add_patch(Circle((x + 0.5, y + 0.5), 0.38, color=COLORS[int(piece)]))
-            label = dict(ha="center", va="center", color="white", fontsize=9)
-            ax.text(x + 0.5, y + 0.5, f"{int(piece)}", **label)
-    for name, piece in (("IN1", WP1), ("IN2", WP2)):
-        x, y = _BOXES[name]
-        ax.add_patch(Circle((x + 0.5, y + 0.5), 0.3, color=COLORS[piece], alpha=0.6))
-    for x, label in ((1.3, "SCARA"), (13.2, "6-axis")):
-        ax.add_patch(Rectangle((x, 3.6), 1.4, 1.8, fc="#888888", ec="black"))
-        ax.add_patch(Circle((x + 0.7, 5.9), 0.45, fc="#555555", ec="black"))
-        ax.text(x + 0.7, 3.3, label, **small)
-    for row, (piece, d) in enumerate(((WP1, delivered[0]), (WP2, delivered[1]))):
-        y = 2.0 - row * 0.8
-        ax.add_patch(Rectangle((10.5, y), 4.5, 0.5, fc="white", ec="black"))
-        frac = min(d / target, 1.0)
-        ax.add_patch(Rectangle((10.5, y), 4.5 * frac, 0.5, color=COLORS[piece]))
+        ax.text(x + 0.5, y - 0.2, name, **_TEXT)
+        if piece := int(pieces.get(name, 0)):
+            waiting = name.startswith("IN")  # the next piece to load: paler
+            size, alpha = (0.3, 0.6) if waiting else (0.38, 1.0)
+            ax.add_patch(
+                Circle((x + 0.5, y + 0.5), size, color=COLORS[piece], alpha=alpha)
+            )
+            if not waiting:
+                digit = dict(ha="center", va="center", color="white", fontsize=13)
+                ax.text(x + 0.5, y + 0.5, str(piece), weight="bold", **digit)
+    for x, label in _ROBOTS:
+        ax.add_patch(Rectangle((x, 4.0), 1.4, 1.8, fc="#888888", ec="black"))
+        ax.add_patch(Circle((x + 0.7, 6.3), 0.45, fc="#555555", ec="black"))
+        ax.text(x + 0.7, 3.8, label, **_TEXT)
+    for piece, d, y in zip((WP1, WP2), delivered, _BAR_Y, strict=True):
+        ax.add_patch(Rectangle((_BAR_X, y), _BAR_W, 0.55, fc="white", ec="black"))
+        width = _BAR_W * min(d / target, 1.0)
+        ax.add_patch(Rectangle((_BAR_X, y), width, 0.55, color=COLORS[piece]))
         text = f"WP{piece} {d}/{target}"
-        ax.text(10.3, y + 0.25, text, ha="right", va="center", fontsize=8)
+        ax.text(_BAR_X - 0.2, y + 0.27, text, ha="right", va="center", fontsize=13)
     title = f"step {steps}" + ("   LOCKED" if locked else "")
     color = "red" if locked else "black"
-    ax.text(0.3, 8.6, title, ha="left", va="top", fontsize=10, color=color)
+    ax.text(0.3, 8.7, title, ha="left", va="top", fontsize=14, color=color)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
