@@ -9,7 +9,6 @@ from typing import Any
 
 import gymnasium as gym
 
-from gmrl_lite.envs.cell_rules import LOCKED_OCCUPANCIES, MOVES
 from gmrl_lite.envs.robot_cell import RobotCellEnv
 from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 
@@ -57,8 +56,6 @@ def check_env_id(env_id: str, examples: tuple[str, ...] = ()) -> None:
 
 __all__ = [
     "ENV_ID",
-    "LOCKED_OCCUPANCIES",
-    "MOVES",
     "RobotCellEnv",
     "RobotCellVectorEnv",
     "check_env_id",

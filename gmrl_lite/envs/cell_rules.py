@@ -8,21 +8,20 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import operator
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-# ---------------------------------------------------------------- the layout
+from gmrl_lite.config import is_count, is_number
+
 EMPTY, WP1, WP2 = 0, 1, 2
 ROBOTS = ("scara", "six_axis")
-N_ACTIONS = 10
-N_OBS = 29
-N_OCC = 27  # occupancies (S1, S2, S3) <-> integer code c1 + 3 c2 + 9 c3
+N_ACTIONS, N_OBS, N_OCC = 10, 29, 27  # occupancy code: c1 + 3 c2 + 9 c3
 LOCKED_OCCUPANCIES = ((WP1, WP1, WP2), (WP1, WP2, WP2))
-START_MODES = ("empty", "random")
 RESET_OPTIONS = ("occupancy", "delivered")
+STATIONS = {"S1": 0, "S2": 1, "S3": 2}
 
 # (name, piece, source, destination); None = no work piece moves.
 MOVES: tuple[tuple[str, int | None, str | None, str | None], ...] = (
@@ -37,6 +36,9 @@ MOVES: tuple[tuple[str, int | None, str | None, str | None], ...] = (
     ("unload WP2: S1->OUT", WP2, "S1", "OUT"),
     ("home", None, None, None),
 )
+LOADS = {
+    m: piece for m, (_, piece, src, _) in enumerate(MOVES) if src in ("IN1", "IN2")
+}
 # The moves each robot reaches: by default all of them; with `split_loading`
 # the SCARA loads only from IN1 (move 1), the 6-axis only from IN2 (move 5).
 REACH = (frozenset(range(N_ACTIONS)), frozenset(range(N_ACTIONS)))
@@ -64,47 +66,40 @@ def step_occupancy(
 
     Both robots' moves are checked against the occupancy at the start of the
     step.  A move is *feasible* if the robot reaches it, its source holds the
-    right piece (the input buffers never run empty) and its destination is
-    free (the output buffer always is).  If both feasible moves touch a common
-    station, the supervisory controller serves the SCARA (robot 0) and refuses
-    the 6-axis move.  Returns the next occupancy, which robots moved, and the
-    piece each robot put into the output buffer (EMPTY if none).
+    right piece (an input buffer: `can_load` says if it still holds one) and
+    its destination is free (the output buffer always is).  If both feasible
+    moves touch a common station, the supervisory controller serves the SCARA
+    (robot 0) and refuses the 6-axis move.  Returns the next occupancy, which
+    robots moved, and the piece each robot put into the output buffer.
     """
-    where = {"S1": 0, "S2": 1, "S3": 2}
-    state = list(cells)
 
     def feasible(robot: int, move: int) -> bool:
-        name, piece, src, dst = MOVES[move]
+        _, piece, src, dst = MOVES[move]
         if piece is None or move not in reach[robot]:
             return False
-        if src in where and cells[where[src]] != piece:
-            return False
-        if src in ("IN1", "IN2") and not can_load[piece - 1]:
-            return False
-        return not (dst in where and cells[where[dst]] != EMPTY)
+        has = cells[STATIONS[src]] == piece if src in STATIONS else can_load[piece - 1]
+        return has and (dst not in STATIONS or cells[STATIONS[dst]] == EMPTY)
 
     def touched(move: int) -> set[str]:
-        return {p for p in MOVES[move][2:] if p in where}
+        return set(MOVES[move][2:]) & STATIONS.keys()
 
     moved = [feasible(0, a0), feasible(1, a1)]
     if moved[0] and moved[1] and touched(a0) & touched(a1):
         moved[1] = False
-    out = [EMPTY, EMPTY]
-    for robot, move in ((0, a0), (1, a1)):
-        if not moved[robot]:
-            continue
+    state, out = list(cells), [EMPTY, EMPTY]
+    for robot, move in enumerate((a0, a1)):
         _, piece, src, dst = MOVES[move]
-        if src in where:
-            state[where[src]] = EMPTY
-        if dst in where:
-            state[where[dst]] = piece
-        else:
-            out[robot] = piece
+        if moved[robot]:
+            if src in STATIONS:
+                state[STATIONS[src]] = EMPTY
+            if dst in STATIONS:
+                state[STATIONS[dst]] = piece
+            else:
+                out[robot] = piece
     return (state[0], state[1], state[2]), (moved[0], moved[1]), (out[0], out[1])
 
 
-# ---------------------------------------------------------------- the tables
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class Rewards:
     """The paper's reward table (`RobotCellEnv`'s arguments); all configurable."""
 
@@ -117,19 +112,19 @@ class Rewards:
     unequal_fraction: float = 0.75
 
 
-@dataclass(frozen=True, eq=False)
+@dataclasses.dataclass(frozen=True, eq=False)
 class CellTables:
     """Every transition of the cell, indexed by a compact integer state.
 
     state `s = occ + 27 * (d1 + (target + 1) * d2)`, with `occ` the occupancy
-    code and `d1`, `d2` the pieces delivered towards the target; joint action
-    `a = 10 * a_scara + a_six_axis`; flat index `i = 100 * s + a`.
+    code and `d1`, `d2` the pieces delivered towards the target (state 0 is
+    the empty start); joint action `a = 10 * a_scara + a_six_axis`; flat
+    index `i = 100 * s + a`.
     """
 
     target: int
     rewards: Rewards
     n_states: int
-    initial_state: int
     next_state: np.ndarray  # (S * 100,) int32
     reward: np.ndarray  # (S * 100,) float32, the team reward
     reward_per_robot: np.ndarray  # (S * 100, 2) float32
@@ -155,92 +150,72 @@ def cell_tables(
 ) -> CellTables:
     """Build (once per argument set) the cell's transition and reward tables."""
     reach = SPLIT_REACH if split_loading else REACH
-    # the stations' rules, for each of the four feeds (WP1 can be loaded?, WP2?)
+    # the stations' rules for each feed f (bit 0: WP1 can be loaded, bit 1: WP2)
     occ_next = np.zeros((4, N_OCC, 100), np.int64)
     moved = np.zeros((4, N_OCC, 100, 2), bool)
-    out = np.zeros((4, N_OCC, 100, 2), np.int64)
-    load = np.zeros((4, N_OCC, 100, 2), np.int64)
-    for v in range(4):
-        can = (bool(v & 1), bool(v & 2))
-        for o_code in range(N_OCC):
-            cells = decode_occupancy(o_code)
-            for a in range(100):
-                nxt, mv, ot = step_occupancy(cells, a // 10, a % 10, can, reach)
-                occ_next[v, o_code, a] = encode_occupancy(nxt)
-                moved[v, o_code, a] = mv
-                out[v, o_code, a] = ot
-                for r, move in enumerate((a // 10, a % 10)):
-                    if mv[r] and MOVES[move][2] in ("IN1", "IN2"):
-                        load[v, o_code, a, MOVES[move][1] - 1] += 1
+    out, load = np.zeros((2, 4, N_OCC, 100, 2), np.int64)
+    for f, o, a in itertools.product(range(4), range(N_OCC), range(100)):
+        can = (bool(f & 1), bool(f & 2))
+        moves = (a // 10, a % 10)
+        nxt, moved[f, o, a], out[f, o, a] = step_occupancy(
+            decode_occupancy(o), *moves, can, reach
+        )
+        occ_next[f, o, a] = encode_occupancy(nxt)
+        for robot, move in enumerate(moves):
+            if moved[f, o, a, robot] and move in LOADS:
+                load[f, o, a, LOADS[move] - 1] += 1
 
     t1 = target + 1
-    n = N_OCC * t1 * t1
-    s = np.arange(n)
+    s = np.arange(N_OCC * t1 * t1)
     occ, d1, d2 = s % N_OCC, (s // N_OCC) % t1, s // (N_OCC * t1)
-    cells = np.array([decode_occupancy(c) for c in range(N_OCC)])
+    feed = np.full(s.size, 3)
     if finite_order:  # the buffers hold the work order: no piece beyond the target
-        can1 = d1 + (cells[occ] == WP1).sum(1) < target
-        can2 = d2 + (cells[occ] == WP2).sum(1) < target
-        feed = can1.astype(np.int64) + 2 * can2
-    else:
-        feed = np.full(n, 3)
-    out, load, moved, on = (x[feed, occ] for x in (out, load, moved, occ_next))
-    locked_occ = np.zeros(N_OCC, bool)
-    locked_occ[[encode_occupancy(c) for c in LOCKED_OCCUPANCIES]] = True
-    goal_now = (d1 == target) & (d2 == target)
-
-    o = out  # (S, 100, 2): piece each robot delivered
-    open1, open2 = (d1 < target)[:, None, None], (d2 < target)[:, None, None]
-    by_robot = ((o == WP1) & open1) | ((o == WP2) & open2)  # counted pieces
-    got1 = (o == WP1).any(-1) & open1[..., 0]
-    got2 = (o == WP2).any(-1) & open2[..., 0]
+        cells = np.array([decode_occupancy(c) for c in range(N_OCC)])[occ]
+        feed = (d1 + (cells == WP1).sum(1) < target) + 2 * (
+            d2 + (cells == WP2).sum(1) < target
+        )
+    out, load, moved, occ_next = (x[feed, occ] for x in (out, load, moved, occ_next))
+    open1, open2 = (d1 < target)[:, None], (d2 < target)[:, None]
+    by_robot = ((out == WP1) & open1[..., None]) | ((out == WP2) & open2[..., None])
+    got1, got2 = (out == WP1).any(-1), (out == WP2).any(-1)  # (S, 100)
+    surplus = np.stack([got1 & ~open1, got2 & ~open2], -1)
+    got1, got2 = got1 & open1, got2 & open2  # counted towards the target
     n1, n2 = d1[:, None] + got1, d2[:, None] + got2
-    nxt = on + N_OCC * (n1 + t1 * n2)
+    nxt = occ_next + N_OCC * (n1 + t1 * n2)
     goal = (n1 == target) & (n2 == target)
+    goal_now = (d1 == target) & (d2 == target)
     # locked: no move can change the cell (the two deadlocks of the stations;
     # with a finite order also a deadlock at the last piece of a type)
-    stuck = (nxt == s[:, None]).all(axis=1) & ~goal_now
-    locked = locked_occ[occ] | stuck
+    deadlock = np.isin(occ, [encode_occupancy(c) for c in LOCKED_OCCUPANCIES])
+    locked = deadlock | ((nxt == s[:, None]).all(axis=1) & ~goal_now)
     done = locked | goal_now
-    lock_next = locked[nxt]
     low = rewards.unequal_fraction * target
     unequal = ~goal & (
         (got1 & (n1 == target) & (n2 < low)) | (got2 & (n2 == target) & (n1 < low))
     )
     shared = (
-        rewards.locked_reward * lock_next
+        rewards.locked_reward * locked[nxt]
         + rewards.unequal_reward * unequal
         + rewards.target_reward * goal
     )
-    team = (
-        rewards.step_reward
-        + rewards.output_reward * (got1.astype(float) + got2)
-        + shared
-    )
+    team = rewards.step_reward + rewards.output_reward * (got1 + got2.astype(float))
+    team += shared
     if shared_reward:
         per_robot = np.repeat(team[..., None], 2, axis=-1)
     else:
-        per_robot = (
-            rewards.step_reward + rewards.output_reward * by_robot + shared[..., None]
-        )
-    surplus = np.stack(
-        [(o == WP1).any(-1) & ~open1[..., 0], (o == WP2).any(-1) & ~open2[..., 0]], -1
-    )
-
-    # A finished cell stays as it is (the vector env resets it on the next step).
-    nxt[done] = s[done, None]
-    for arr in (team, per_robot, by_robot, surplus, load, moved):  # all copies
+        own = rewards.step_reward + rewards.output_reward * by_robot
+        per_robot = own + shared[..., None]
+    nxt[done] = s[done, None]  # a finished cell stays (the vector env resets it)
+    for arr in (team, per_robot, by_robot, surplus, load, moved):
         arr[done] = 0
 
-    obs = np.zeros((n, N_OBS), np.float32)
+    obs = np.zeros((s.size, N_OBS), np.float32)
     obs[s, occ] = 1.0
-    obs[:, 27] = d1 / target
-    obs[:, 28] = d2 / target
+    obs[:, 27], obs[:, 28] = d1 / target, d2 / target
     tables = CellTables(
         target=target,
         rewards=rewards,
-        n_states=n,
-        initial_state=0,
+        n_states=s.size,
         next_state=nxt.reshape(-1).astype(np.int32),
         reward=team.reshape(-1).astype(np.float32),
         reward_per_robot=per_robot.reshape(-1, 2).astype(np.float32),
@@ -264,20 +239,18 @@ def cell_tables(
 def make_state(tables: CellTables, occupancy: Any = None, delivered: Any = None) -> int:
     """The integer state of an occupancy (default empty) and delivered counts
     (default none), checked."""
-    occupancy = (0, 0, 0) if occupancy is None else occupancy
-    delivered = (0, 0) if delivered is None else delivered
-    cells = tuple(int(c) for c in occupancy)
+    cells = tuple(int(c) for c in ((0, 0, 0) if occupancy is None else occupancy))
     if len(cells) != 3 or any(c not in (EMPTY, WP1, WP2) for c in cells):
         raise ValueError(
-            f"occupancy must be three values of 0 (empty), 1 (WP1), 2 (WP2), got {occupancy!r}"
+            "occupancy must be three values of 0 (empty), 1 (WP1), 2 (WP2), "
+            f"got {occupancy!r}"
         )
-    d = tuple(int(x) for x in delivered)
+    d = tuple(int(x) for x in ((0, 0) if delivered is None else delivered))
     if len(d) != 2 or not all(0 <= x <= tables.target for x in d):
         raise ValueError(
             f"delivered must be two counts in [0, {tables.target}], got {delivered!r}"
         )
-    t1 = tables.target + 1
-    state = encode_occupancy(cells) + N_OCC * (d[0] + t1 * d[1])
+    state = encode_occupancy(cells) + N_OCC * (d[0] + (tables.target + 1) * d[1])
     if tables.done[state]:
         raise ValueError(
             f"cannot start in a finished cell (occupancy {cells}, delivered {d}): "
@@ -286,24 +259,19 @@ def make_state(tables: CellTables, occupancy: Any = None, delivered: Any = None)
     return state
 
 
-def random_delivered(
-    tables: CellTables, rng: np.random.Generator, n: int
-) -> np.ndarray:
-    """`n` random starting counts (WP1, WP2) delivered, each in [0, target],
-    not both complete: the "random" start (exploring starts)."""
+def random_starts(tables: CellTables, rng: np.random.Generator, n: int) -> np.ndarray:
+    """`n` random starting states: empty stations and delivered counts (WP1,
+    WP2) each in [0, target], not both complete (exploring starts)."""
     t = tables.target
     d = rng.integers(0, t + 1, size=(n, 2))
     d[(d == t).all(axis=1)] = 0
-    return d
+    return N_OCC * (d[:, 0] + (t + 1) * d[:, 1])
 
 
 def check_options(options: dict[str, Any] | None) -> dict[str, Any]:
     """`reset`'s options, checked: only `occupancy` and `delivered` are known."""
-    unknown = sorted(set(options or {}) - set(RESET_OPTIONS))
-    if unknown:
-        raise ValueError(
-            f"unknown reset options {unknown}; allowed: occupancy, delivered"
-        )
+    if unknown := sorted(set(options or {}) - set(RESET_OPTIONS)):
+        raise ValueError(f"unknown reset options {unknown}; allowed: {RESET_OPTIONS}")
     return options or {}
 
 
@@ -315,7 +283,8 @@ def check_joint_action(action: Any) -> tuple[int, int]:
         a0 = a1 = -1
     if not (0 <= a0 < N_ACTIONS and 0 <= a1 < N_ACTIONS):
         raise ValueError(
-            f"action must be two integers in [0, {N_ACTIONS}) (one per robot), got {action!r}"
+            f"action must be two integers in [0, {N_ACTIONS}) (one per robot), "
+            f"got {action!r}"
         )
     return a0, a1
 
@@ -329,8 +298,7 @@ def check_choice(name: str, value: Any, allowed: tuple) -> Any:
 
 def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
     """`value` if it is an integer in [low, high], else a ValueError naming it."""
-    ok = not isinstance(value, bool) and isinstance(value, int) and value >= low
-    if not ok or (high is not None and value > high):
+    if not is_count(value, low) or (high is not None and value > high):
         allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
         raise ValueError(f"{name} must be an integer {allowed}, got {value!r}")
     return value
@@ -351,11 +319,12 @@ def tables_from_kwargs(
     if unknown:
         raise TypeError(f"unknown arguments of the robot cell: {unknown}")
     for name, v in rewards.items():
-        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+        if not is_number(v):
             raise ValueError(f"{name} must be a finite number, got {v!r}")
-    fraction = rewards.get("unequal_fraction", 0.75)
-    if not 0.0 <= fraction <= 1.0:
-        raise ValueError(f"unequal_fraction must be in [0, 1], got {fraction!r}")
+    if not is_number(rewards.get("unequal_fraction", 0.75), 0.0, 1.0):
+        raise ValueError(
+            f"unequal_fraction must be in [0, 1], got {rewards['unequal_fraction']!r}"
+        )
     rules = Rewards(**{k: float(v) for k, v in rewards.items()})
     return cell_tables(
         target, rules, bool(shared_reward), bool(finite_order), bool(split_loading)

@@ -9,6 +9,7 @@ action (2,), or a batch (N, 29) to (N, 2).
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import gymnasium as gym
@@ -16,6 +17,7 @@ import numpy as np
 
 from gmrl_lite.envs.cell_rules import (
     EMPTY,
+    LOADS,
     LOCKED_OCCUPANCIES,
     MOVES,
     N_ACTIONS,
@@ -29,12 +31,9 @@ from gmrl_lite.envs.robot_cell_vector import RobotCellVectorEnv
 
 # What a move that runs is worth: unload > advance > load > wait, home.
 _VALUE = [
-    0 if piece is None else 100 if dst == "OUT" else 1 if src in ("IN1", "IN2") else 10
-    for _, piece, src, dst in MOVES
+    0 if p is None else 100 if d == "OUT" else 1 if m in LOADS else 10
+    for m, (_, p, _, d) in enumerate(MOVES)
 ]
-_LOADS = {
-    m: piece for m, (_, piece, src, _) in enumerate(MOVES) if src in ("IN1", "IN2")
-}
 
 
 class RandomController:
@@ -52,20 +51,16 @@ def _best_table() -> np.ndarray:
     2: WP2)]: the joint action of the highest `_VALUE`, +0.5 for loading the
     lagging type, that neither locks the cell nor loads a finished type."""
     score = np.full((N_OCC, 3, 4, 100), -np.inf)
-    for occ in range(N_OCC):
-        cells = decode_occupancy(occ)
-        for a in range(100):
-            nxt, moved, _ = step_occupancy(cells, a // 10, a % 10)
-            if nxt in LOCKED_OCCUPANCIES:
-                continue
-            ran = [m for r, m in enumerate((a // 10, a % 10)) if moved[r]]
-            loads = [_LOADS[m] for m in ran if m in _LOADS]
-            for lag in (EMPTY, WP1, WP2):
-                for open_types in range(4):
-                    if any(not open_types & piece for piece in loads):
-                        continue
-                    value = sum(_VALUE[m] for m in ran) + 0.5 * loads.count(lag)
-                    score[occ, lag, open_types, a] = value
+    for occ, a in itertools.product(range(N_OCC), range(100)):
+        nxt, moved, _ = step_occupancy(decode_occupancy(occ), a // 10, a % 10)
+        if nxt in LOCKED_OCCUPANCIES:
+            continue
+        ran = [m for r, m in enumerate((a // 10, a % 10)) if moved[r]]
+        loads = [LOADS[m] for m in ran if m in LOADS]
+        for lag, open_types in itertools.product((EMPTY, WP1, WP2), range(4)):
+            if all(open_types & piece for piece in loads):
+                value = sum(_VALUE[m] for m in ran) + 0.5 * loads.count(lag)
+                score[occ, lag, open_types, a] = value
     return score.argmax(axis=-1)
 
 

@@ -15,38 +15,35 @@ import numpy as np
 from gmrl_lite.envs.cell_rules import CellTables, cell_tables
 
 
-def _search(t: CellTables) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Breadth-first search from the empty cell: each state's depth (-1 if
-    unreachable), its parent on a shortest path and the joint action from it."""
+def _search(t: CellTables) -> tuple[np.ndarray, np.ndarray]:
+    """Breadth-first search from the empty cell (state 0): each state's depth
+    (-1 if unreachable) and the table row `100 * parent + action` that first
+    reached it, on a shortest path."""
     moves = t.next_state.reshape(t.n_states, 100)
-    depth = np.full(t.n_states, -1, np.int64)
-    parent = np.zeros(t.n_states, np.int64)
-    via = np.zeros(t.n_states, np.int64)
-    depth[t.initial_state] = 0
-    frontier, level = np.array([t.initial_state]), 0
+    depth, came = np.full(t.n_states, -1, np.int64), np.zeros(t.n_states, np.int64)
+    depth[0], frontier, level = 0, np.array([0]), 0
     while frontier.size:
         level += 1
-        src = np.repeat(frontier, 100)
-        act = np.tile(np.arange(100), frontier.size)
         new, first = np.unique(moves[frontier].ravel(), return_index=True)
         keep = depth[new] < 0
         new, first = new[keep], first[keep]
-        depth[new], parent[new], via[new] = level, src[first], act[first]
+        depth[new] = level
+        came[new] = 100 * frontier[first // 100] + first % 100
         frontier = new[~t.done[new]]
-    return depth, parent, via
+    return depth, came
 
 
 def optimal_plan(tables: CellTables | None = None) -> list[tuple[int, int]]:
     """A shortest joint-action sequence from the empty cell to both targets."""
     t = cell_tables() if tables is None else tables
-    depth, parent, via = _search(t)
+    depth, came = _search(t)
     goal = np.flatnonzero((t.delivered == t.target).all(axis=1) & (depth >= 0))
     if not goal.size:
         raise RuntimeError("the targets cannot be reached from the empty cell")
     s, plan = int(goal[depth[goal].argmin()]), []
-    while s != t.initial_state:
-        plan.append((int(via[s]) // 10, int(via[s]) % 10))
-        s = int(parent[s])
+    while s != 0:
+        s, a = divmod(int(came[s]), 100)
+        plan.append((a // 10, a % 10))
     return plan[::-1]
 
 

@@ -13,7 +13,6 @@ from gmrl_lite.envs import render
 from gmrl_lite.envs.cell_rules import (
     N_ACTIONS,
     N_OBS,
-    START_MODES,
     WP1,
     WP2,
     check_choice,
@@ -22,7 +21,7 @@ from gmrl_lite.envs.cell_rules import (
     check_options,
     decode_occupancy,
     make_state,
-    random_delivered,
+    random_starts,
     tables_from_kwargs,
 )
 
@@ -125,42 +124,34 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
         **rules: Any,
     ):
         check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
-        check_choice("start", start, START_MODES)
-        check_int("max_episode_steps", max_episode_steps, 1)
+        self.start = check_choice("start", start, ("empty", "random"))
+        self.max_episode_steps = check_int("max_episode_steps", max_episode_steps, 1)
         self.tables = tables_from_kwargs(**rules)
         self.render_mode = render_mode
-        self.start = start
-        self.max_episode_steps = max_episode_steps
-        self.truncated_reward = self.tables.rewards.truncated_reward
         self.action_space = spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
         self.observation_space = spaces.Box(0.0, 1.0, (N_OBS,), np.float32)
-        self._state = None
-
-    @property
-    def state_index(self) -> int | None:
-        """The cell's state: its row in `tables` (None before the first reset)."""
-        return self._state
+        self.state_index: int | None = None  # the cell's row in `tables`
 
     @property
     def occupancy(self) -> tuple[int, int, int]:
         """(S1, S2, S3): 0 empty, 1 WP1, 2 WP2."""
-        return decode_occupancy(int(self.tables.occupancy[self._state]))
+        return decode_occupancy(int(self.tables.occupancy[self.state_index]))
 
     @property
     def delivered(self) -> tuple[int, int]:
         """Pieces of WP1 and WP2 delivered towards the target."""
-        d = self.tables.delivered[self._state]
+        d = self.tables.delivered[self.state_index]
         return int(d[0]), int(d[1])
 
     def _info(self, reward_per_robot: np.ndarray) -> dict[str, Any]:
         # fresh arrays every call: users keep infos, and the tables are shared
         return {
-            "reward_per_robot": reward_per_robot.copy(),
-            "delivered": self.tables.delivered[self._state].copy(),
+            "reward_per_robot": reward_per_robot,
+            "delivered": self.tables.delivered[self.state_index].copy(),
             "delivered_by_robot": self._by_robot.copy(),
             "loaded": self._loaded.copy(),
             "surplus": self._surplus.copy(),
-            "locked": self.tables.locked.item(self._state),
+            "locked": self.tables.locked.item(self.state_index),
             "steps": self._steps,
         }
 
@@ -168,34 +159,29 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        options = check_options(options)
-        t = self.tables
-        delivered = options.get("delivered")
+        options, t = check_options(options), self.tables
+        occupancy, delivered = options.get("occupancy"), options.get("delivered")
         if delivered is None and self.start == "random":
-            delivered = random_delivered(t, self.np_random, 1)[0]
-        self._state = make_state(t, options.get("occupancy"), delivered)
-        self._steps = 0
-        self._done = False
+            delivered = t.delivered[random_starts(t, self.np_random, 1)[0]]
+        self.state_index = make_state(t, occupancy, delivered)
+        self._steps, self._done = 0, False
         occ = self.occupancy  # pieces in the cell or already delivered were loaded
-        self._loaded = (
-            np.array([occ.count(WP1), occ.count(WP2)]) + t.delivered[self._state]
-        )
-        self._by_robot = np.zeros(2, np.int64)
-        self._surplus = np.zeros(2, np.int64)
-        return t.obs[self._state].copy(), self._info(np.zeros(2, np.float32))
+        in_cell = np.array([occ.count(WP1), occ.count(WP2)])
+        self._loaded = in_cell + t.delivered[self.state_index]
+        self._by_robot, self._surplus = np.zeros((2, 2), np.int64)
+        return t.obs[self.state_index].copy(), self._info(np.zeros(2, np.float32))
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._state is None or self._done:
+        if self.state_index is None or self._done:
             raise gym.error.ResetNeeded(
                 "call reset() before step() (and after an episode ends)"
             )
         a0, a1 = check_joint_action(action)
         t = self.tables
-        i = 100 * self._state + 10 * a0 + a1
-        self._state = state = t.next_state.item(i)
+        i = 100 * self.state_index + 10 * a0 + a1
+        self.state_index = state = t.next_state.item(i)
         self._steps += 1
-        reward = t.reward.item(i)
-        reward_per_robot = t.reward_per_robot[i]
+        reward, reward_per_robot = t.reward.item(i), t.reward_per_robot[i].copy()
         if t.events.item(i):
             self._by_robot += t.delivered_by_robot[i]
             self._loaded += t.loaded[i]
@@ -203,8 +189,8 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
         terminated = t.done.item(state)
         truncated = not terminated and self._steps >= self.max_episode_steps
         if truncated:
-            reward += self.truncated_reward
-            reward_per_robot = reward_per_robot + np.float32(self.truncated_reward)
+            reward += t.rewards.truncated_reward
+            reward_per_robot += np.float32(t.rewards.truncated_reward)
         self._done = terminated or truncated
         obs = t.obs[state].copy()
         return obs, reward, terminated, truncated, self._info(reward_per_robot)
@@ -212,7 +198,10 @@ class RobotCellEnv(gym.Env[np.ndarray, np.ndarray]):
     def render(self) -> str | np.ndarray | None:
         if self.render_mode is None:
             gym.logger.warn(
-                "render() called without a render_mode; pass render_mode='ansi' or 'rgb_array'"
+                "render() called without a render_mode; "
+                "pass render_mode='ansi' or 'rgb_array'"
             )
             return None
-        return render.frame(self.render_mode, self.tables, self._state, self._steps)
+        return render.frame(
+            self.render_mode, self.tables, self.state_index, self._steps
+        )

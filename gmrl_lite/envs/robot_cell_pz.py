@@ -8,7 +8,6 @@ and arguments are `RobotCellEnv`'s; each agent's reward is its entry of
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
@@ -23,9 +22,8 @@ class RobotCellParallelEnv(ParallelEnv):
     """Two robots, one cell; see `gmrl_lite.envs.robot_cell.RobotCellEnv`."""
 
     metadata = {
+        **RobotCellEnv.metadata,
         "name": "robot_cell_v0",
-        "render_modes": ["ansi", "rgb_array"],
-        "render_fps": 4,
         "is_parallelizable": True,
     }
     possible_agents = list(ROBOTS)
@@ -34,14 +32,13 @@ class RobotCellParallelEnv(ParallelEnv):
         self.cell = RobotCellEnv(render_mode=render_mode, **kwargs)
         self.render_mode = render_mode
         self.agents: list[str] = []
+        self._action_space = spaces.Discrete(N_ACTIONS)
 
-    @functools.cache  # noqa: B019  (one space object per agent)
     def observation_space(self, agent: str) -> spaces.Box:
         return self.cell.observation_space
 
-    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Discrete:
-        return spaces.Discrete(N_ACTIONS)
+        return self._action_space
 
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
@@ -63,16 +60,13 @@ class RobotCellParallelEnv(ParallelEnv):
                 f"missing {missing}, unknown {extra}"
             )
         obs, _, term, trunc, info = self.cell.step([actions[a] for a in ROBOTS])
-        agents = self.agents
+        rewards = zip(ROBOTS, info["reward_per_robot"], strict=True)
         result = (
-            {a: obs.copy() for a in agents},
-            {
-                a: float(r)
-                for a, r in zip(agents, info["reward_per_robot"], strict=True)
-            },
-            {a: term for a in agents},
-            {a: trunc for a in agents},
-            {a: dict(info) for a in agents},
+            {a: obs.copy() for a in ROBOTS},
+            {a: float(r) for a, r in rewards},
+            {a: term for a in ROBOTS},
+            {a: trunc for a in ROBOTS},
+            {a: dict(info) for a in ROBOTS},
         )
         if term or trunc:
             self.agents = []

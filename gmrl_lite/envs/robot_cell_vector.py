@@ -1,16 +1,4 @@
-"""Many robot cells stepped in one numpy call (Gymnasium 1.x vector env).
-
-Each step is a handful of gathers from the tables of `cell_rules`, so the
-vector env follows the single env's rules exactly.  Autoreset is Gymnasium
-1.x *next-step*: the step that returns `terminated` or `truncated` still
-carries the finished episode's counters in `infos`; on the following step
-that cell is reset, its action is ignored, and it returns reward 0 and the
-starting observation.  With `start="random"` every reset and autoreset
-draws fresh delivered counts (stations empty) from the vector env's own
-`np_random`, or, after `reset(seed=[s0, s1, ...])`, from one generator per
-equal group of consecutive cells: the cells of one run of a batch then draw
-their starts as they would alone.
-"""
+"""Many robot cells stepped in one numpy call (Gymnasium 1.x vector env)."""
 
 from __future__ import annotations
 
@@ -23,11 +11,10 @@ from gymnasium.vector.utils import batch_space
 from gmrl_lite.envs import render
 from gmrl_lite.envs.cell_rules import (
     N_ACTIONS,
-    N_OCC,
     check_int,
     check_options,
     make_state,
-    random_delivered,
+    random_starts,
 )
 from gmrl_lite.envs.robot_cell import RobotCellEnv
 
@@ -35,13 +22,19 @@ from gmrl_lite.envs.robot_cell import RobotCellEnv
 class RobotCellVectorEnv(VectorEnv):
     """`num_envs` independent robot cells; see `RobotCellEnv` for the rules.
 
-    Actions: int array `(num_envs, 2)`, `[a_scara, a_six_axis]` per cell.
-    Observations: float32 `(num_envs, 29)`.  Rewards: the team reward,
-    float32 `(num_envs,)`.  `infos`, every step for all cells:
-    `reward_per_robot` (N, 2) float32, `delivered` (N, 2) int16 per type,
-    `delivered_by_robot` (N, 2) int64, `locked` (N,) bool, `steps` (N,)
-    int32; read an episode's figures on its `terminated | truncated` step.
-    Keyword arguments are those of `RobotCellEnv`.
+    Each step is a handful of gathers from the tables of `cell_rules`, so the
+    cells follow the single env's rules exactly.  Actions: int array
+    `(num_envs, 2)`, `[a_scara, a_six_axis]` per cell; observations float32
+    `(num_envs, 29)`; rewards the team reward, float32 `(num_envs,)`.
+    `infos`, every step for all cells: `reward_per_robot` (N, 2) float32,
+    `delivered` (N, 2) int16, `delivered_by_robot` (N, 2) int64, `locked`
+    (N,) bool, `steps` (N,) int32.  Autoreset is *next-step*: the step that
+    returns `terminated` or `truncated` still carries the episode's figures;
+    on the next step that cell restarts, ignores its action and returns
+    reward 0.  With `start="random"` each start draws delivered counts from
+    `np_random`, or, after `reset(seed=[s0, s1, ...])`, from one generator
+    per equal group of consecutive cells (a run's cells of a batch draw as
+    they would alone).  Keyword arguments are those of `RobotCellEnv`.
     """
 
     metadata = {**RobotCellEnv.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -49,27 +42,24 @@ class RobotCellVectorEnv(VectorEnv):
     def __init__(
         self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any
     ):
-        check_int("num_envs", num_envs, 1)
+        self.num_envs = check_int("num_envs", num_envs, 1)
         cell = RobotCellEnv(render_mode, **kwargs)  # checks the arguments
-        self.tables, self.start = cell.tables, cell.start
-        self.num_envs = num_envs
-        self.render_mode = render_mode
+        self.tables, self.start, self.render_mode = cell.tables, cell.start, render_mode
         self.max_episode_steps = cell.max_episode_steps
-        self.truncated_reward = np.float32(cell.truncated_reward)
+        self.truncated_reward = np.float32(cell.tables.rewards.truncated_reward)
         self.single_action_space = cell.action_space
-        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.action_space = batch_space(cell.action_space, num_envs)
         self.single_observation_space = cell.observation_space
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.observation_space = batch_space(cell.observation_space, num_envs)
         self._state = None
         self._rngs: list[np.random.Generator] | None = None  # one per group of cells
 
     def _infos(self, rpr: np.ndarray) -> dict[str, Any]:
-        t = self.tables
         return {
             "reward_per_robot": rpr,
-            "delivered": t.delivered[self._state],
+            "delivered": self.tables.delivered[self._state],
             "delivered_by_robot": self._by_robot.copy(),
-            "locked": t.locked[self._state],
+            "locked": self.tables.locked[self._state],
             "steps": self._steps.copy(),
         }
 
@@ -93,11 +83,10 @@ class RobotCellVectorEnv(VectorEnv):
             super().reset(seed=seed)
             if seed is not None:
                 self._rngs = None
-        options = check_options(options)
+        options, n = check_options(options), self.num_envs
         start = make_state(
             self.tables, options.get("occupancy"), options.get("delivered")
         )
-        n = self.num_envs
         self._state = np.full(n, start, np.int64)
         if self.start == "random" and not options:
             self._state[:] = self._random_starts(np.arange(n))
@@ -112,43 +101,32 @@ class RobotCellVectorEnv(VectorEnv):
         per group, each group draws from its own, 1024 starts at a time, so
         a group's starts depend only on its own cells."""
         if self._rngs is None:
-            return self._encode(
-                random_delivered(self.tables, self.np_random, len(cells))
-            )
+            return random_starts(self.tables, self.np_random, len(cells))
         size = self.num_envs // len(self._rngs)
         out = np.empty(len(cells), np.int64)
         for i, g in enumerate(cells // size):
             if self._pos[g] == len(self._drawn[g]):
-                d = random_delivered(self.tables, self._rngs[g], 1024)
-                self._drawn[g], self._pos[g] = self._encode(d), 0
+                self._drawn[g] = random_starts(self.tables, self._rngs[g], 1024)
+                self._pos[g] = 0
             out[i] = self._drawn[g][self._pos[g]]
             self._pos[g] += 1
         return out
-
-    def _encode(self, d: np.ndarray) -> np.ndarray:
-        return N_OCC * (d[:, 0] + (self.tables.target + 1) * d[:, 1])
-
-    def _check_actions(self, action: Any) -> np.ndarray:
-        a = np.asarray(action)
-        ok = a.shape == (self.num_envs, 2) and a.dtype.kind in "iu"
-        if not ok or (a.size and (a.min() < 0 or a.max() >= N_ACTIONS)):
-            raise ValueError(
-                f"actions must be an integer array of shape ({self.num_envs}, 2), values "
-                f"in [0, {N_ACTIONS}); got {a.dtype} {a.shape}: {a.tolist()!r:.60}"
-            )
-        return a
 
     def step(
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         if self._state is None:
             raise RuntimeError("call reset() before step()")
-        a = self._check_actions(actions)
+        a = np.asarray(actions)
+        ok = a.shape == (self.num_envs, 2) and a.dtype.kind in "iu"
+        if not ok or (a.size and (a.min() < 0 or a.max() >= N_ACTIONS)):
+            raise ValueError(
+                f"actions must be an integer array of shape ({self.num_envs}, 2), values "
+                f"in [0, {N_ACTIONS}); got {a.dtype} {a.shape}: {a.tolist()!r:.60}"
+            )
         t = self.tables
         i = self._state * 100 + a[:, 0] * 10 + a[:, 1]
-        state = t.next_state[i]
-        reward = t.reward[i]
-        rpr = t.reward_per_robot[i]
+        state, reward, rpr = t.next_state[i], t.reward[i], t.reward_per_robot[i]
         self._by_robot += t.delivered_by_robot[i]
         self._steps += 1
         terminated = t.done[state]
@@ -158,20 +136,13 @@ class RobotCellVectorEnv(VectorEnv):
             rpr[truncated] += self.truncated_reward
         done = self._prev_done
         if done.any():  # next-step autoreset: these cells ignore their action
-            state[done] = (
-                self._random_starts(np.flatnonzero(done))
-                if self.start == "random"
-                else self.tables.initial_state
-            )
-            for arr in (
-                reward,
-                rpr,
-                terminated,
-                truncated,
-                self._steps,
-                self._by_robot,
-            ):
+            if self.start == "random":
+                state[done] = self._random_starts(np.flatnonzero(done))
+            else:
+                state[done] = 0  # the empty cell
+            for arr in (reward, rpr, terminated, truncated, self._by_robot):
                 arr[done] = 0
+            self._steps[done] = 0
         self._state = state
         self._prev_done = terminated | truncated
         return t.obs[state], reward, terminated, truncated, self._infos(rpr)
