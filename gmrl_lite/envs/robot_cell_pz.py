@@ -78,6 +78,3 @@ class RobotCellParallelEnv(ParallelEnv):
     def state(self) -> np.ndarray:
         """The global state: the same 29 numbers each robot sees."""
         return self.cell.tables.obs[self.cell.state_index].copy()
-
-    def close(self) -> None:
-        self.cell.close()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -52,7 +53,7 @@ class RobotCellVectorEnv(VectorEnv):
         self.single_observation_space = cell.observation_space
         self.observation_space = batch_space(cell.observation_space, num_envs)
         self._state = None
-        self._rngs: list[np.random.Generator] | None = None  # one per group of cells
+        self._streams: list[Iterator[int]] | None = None  # one per group of cells
 
     def _infos(self, rpr: np.ndarray) -> dict[str, Any]:
         return {
@@ -76,13 +77,11 @@ class RobotCellVectorEnv(VectorEnv):
                     f"groups; got {len(seed)} seeds"
                 )
             super().reset()
-            self._rngs = [np.random.default_rng(s) for s in seed]
-            self._drawn = [np.zeros(0, np.int64) for _ in seed]
-            self._pos = [0 for _ in seed]
+            self._streams = [self._starts(np.random.default_rng(s)) for s in seed]
         else:
             super().reset(seed=seed)
             if seed is not None:
-                self._rngs = None
+                self._streams = None
         options, n = check_options(options), self.num_envs
         start = make_state(
             self.tables, options.get("occupancy"), options.get("delivered")
@@ -96,21 +95,19 @@ class RobotCellVectorEnv(VectorEnv):
         rpr = np.zeros((n, 2), np.float32)
         return self.tables.obs[self._state], self._infos(rpr)
 
+    def _starts(self, rng: np.random.Generator) -> Iterator[int]:
+        """Random starting states from `rng`, drawn 1024 at a time."""
+        while True:
+            yield from random_starts(self.tables, rng, 1024)
+
     def _random_starts(self, cells: np.ndarray) -> np.ndarray:
-        """Random starting states of `cells` (indices).  With one generator
-        per group, each group draws from its own, 1024 starts at a time, so
-        a group's starts depend only on its own cells."""
-        if self._rngs is None:
+        """Random starting states of `cells` (indices).  With one stream per
+        group, each group draws from its own, so a group's starts depend only
+        on its own cells."""
+        if self._streams is None:
             return random_starts(self.tables, self.np_random, len(cells))
-        size = self.num_envs // len(self._rngs)
-        out = np.empty(len(cells), np.int64)
-        for i, g in enumerate(cells // size):
-            if self._pos[g] == len(self._drawn[g]):
-                self._drawn[g] = random_starts(self.tables, self._rngs[g], 1024)
-                self._pos[g] = 0
-            out[i] = self._drawn[g][self._pos[g]]
-            self._pos[g] += 1
-        return out
+        size = self.num_envs // len(self._streams)
+        return np.array([next(self._streams[g]) for g in cells // size], np.int64)
 
     def step(
         self, actions: Any
