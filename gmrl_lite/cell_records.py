@@ -1,14 +1,15 @@
 """A robot-cell run's records: the episodes of a batch of runs as they end,
 their tables, the headline figures, and what a run folder stores.
 
-A run folder's tables are read back with `read_table` (it restores the
-columns a compact folder leaves out); `compact_run` rewrites a run of the
-older, larger form into the compact one (scripts/compact_cell_runs.py)."""
+A run folder stores compact tables (about 75 KB with the sweep's JSON for
+5000 + 4000 episodes); `read_table` reads them back, restoring the columns
+they leave out.  scripts/compact_cell_runs.py rewrites runs stored in older
+forms into this one."""
 
 from __future__ import annotations
 
 import dataclasses
-import json
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +19,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from gmrl_lite.config import provenance, to_bytes, write_atomic, write_json, write_table
+from gmrl_lite.config import provenance, to_bytes, write_atomic, write_json
 
 ROBOTS = ("scara", "six_axis")
 EPISODE_COLUMNS = (
@@ -38,6 +39,17 @@ EPISODE_COLUMNS = (
     "lam_scara",
     "lam_six_axis",
 )
+LAYER_STATS = (
+    "update_abs_sum",
+    "active_mask",
+    "mean_momentum",
+    "active_neurons",
+    "neurons",
+)
+UPDATE_BIN = 5
+"""Training episodes per row of a stored updates table."""
+LAYER_BIN = 100
+"""Training episodes per row of a stored layers table."""
 
 
 @dataclass
@@ -136,29 +148,21 @@ class EpisodeLog:
         names = list(networks[0])
         out = []
         for s, episodes in enumerate(self.tables()):
+            c = configs[s]
+            updates = update_table([u for u in self.updates if u[2] == s])
+            per_episode = episode_updates(updates)
+            summary = {
+                **summarize(episodes, optimum),
+                **schedule_figures(episodes, per_episode, c.eta_repeat, c.episodes),
+            }
+            layers = layer_table([u for u in self.layer_rows if u[2] == s], names)
+            weights = {
+                robot: {k: w[i] for k, w in networks[s].items()}
+                for i, robot in enumerate(ROBOTS)
+            }
+            schedule = dict(self.opt.run_state(2 * s))
             out.append(
-                RunResult(
-                    configs[s],
-                    episodes,
-                    update_table([u for u in self.updates if u[2] == s]),
-                    layer_table([row for row in self.layer_rows if row[2] == s], names),
-                    {
-                        **summarize(episodes, optimum),
-                        **schedule_figures(
-                            episodes,
-                            episode_updates(
-                                update_table([u for u in self.updates if u[2] == s])
-                            ),
-                            configs[s].eta_repeat,
-                            configs[s].episodes,
-                        ),
-                    },
-                    dict(self.opt.run_state(2 * s)),
-                    {
-                        robot: {k: w[i] for k, w in networks[s].items()}
-                        for i, robot in enumerate(ROBOTS)
-                    },
-                )
+                RunResult(c, episodes, updates, layers, summary, schedule, weights)
             )
         return out
 
@@ -226,15 +230,6 @@ def layer_table(rows: list[tuple], names: list[str]) -> pd.DataFrame:
     )
 
 
-LAYER_STATS = (
-    "update_abs_sum",
-    "active_mask",
-    "mean_momentum",
-    "active_neurons",
-    "neurons",
-)
-
-
 def summarize(episodes: pd.DataFrame, optimum: int | None = None) -> dict[str, Any]:
     """Headline figures: first success, convergence, and the test results."""
     out: dict[str, Any] = {}
@@ -268,12 +263,6 @@ def summarize(episodes: pd.DataFrame, optimum: int | None = None) -> dict[str, A
     return out
 
 
-EMPTY_START = ["phase", "episode", "success", "start_wp1", "start_wp2"]
-"""The episode columns `first_empty_start_success` reads."""
-UPDATE_BIN = 5
-"""Training episodes per row of a compact updates table."""
-
-
 def episode_updates(updates: pd.DataFrame) -> pd.DataFrame:
     """Per training episode (episodes done) and robot: the mean and max
     Σ|M∘u| of its updates (float16: three digits), the form run folders
@@ -284,22 +273,6 @@ def episode_updates(updates: pd.DataFrame) -> pd.DataFrame:
         .reset_index()
         .astype({"update_abs_sum": "float32", "update_abs_max": "float32"})
         .astype({"update_abs_sum": "float16", "update_abs_max": "float16"})
-    )
-
-
-def coarse_updates(per_episode: pd.DataFrame, bin: int = UPDATE_BIN) -> pd.DataFrame:
-    """`episode_updates` per `bin` episodes and robot: the mean of the means
-    and the max of the maxima; `episode` is the bin's right edge (0 stays 0,
-    1..5 -> 5, ...), so bins of any multiple of `bin` (stats.bin_edges) hold
-    the same episodes as before.  Coarse tables stay coarse when coarsened."""
-    d = per_episode.assign(episode=-(-per_episode.episode // bin) * bin)
-    d = d.astype({"update_abs_sum": "float32", "update_abs_max": "float32"})
-    out = d.groupby(["episode", "robot"], sort=True).agg(
-        update_abs_sum=("update_abs_sum", "mean"),
-        update_abs_max=("update_abs_max", "max"),
-    )
-    return out.reset_index().astype(
-        {"update_abs_sum": "float16", "update_abs_max": "float16"}
     )
 
 
@@ -354,91 +327,127 @@ def schedule_figures(
     }
 
 
+# -- what a run folder stores ------------------------------------------------
+
+
+def derived_columns(episodes: pd.DataFrame) -> dict[str, pd.Series]:
+    """The episode columns the others give where the cell allows it, and so
+    a stored table may leave out: `reward_six_axis` (a shared reward) and
+    `wp_six_axis` (the pieces delivered in the episode less SCARA's)."""
+    ep = episodes
+    return {
+        "reward_six_axis": ep.reward_scara,
+        "wp_six_axis": ep.wp1 + ep.wp2 - ep.start_wp1 - ep.start_wp2 - ep.wp_scara,
+    }
+
+
 def compact_episodes(episodes: pd.DataFrame) -> pd.DataFrame:
-    """Every episode in small types; `reward_six_axis` is left out when it
-    equals `reward_scara` in every row (a shared reward; `read_table`
-    restores it)."""
-    ep = episodes.astype(
-        {c: "int16" for c in EPISODE_COLUMNS[2:5] + EPISODE_COLUMNS[7:11]}
+    """Every episode in small types, without the `derived_columns` that
+    equal their derivation in every row (`read_table` restores them)."""
+    small = EPISODE_COLUMNS[2:5] + EPISODE_COLUMNS[7:11]
+    ep = episodes.astype({c: "int16" for c in small} | {"episode": "int32"})
+    ep = ep.astype({c: "float32" for c in ep if c.startswith(("reward", "lam"))})
+    same = [c for c, v in derived_columns(ep).items() if np.array_equal(ep[c], v)]
+    return ep.drop(columns=same)
+
+
+def coarse_updates(updates: pd.DataFrame, bin: int = UPDATE_BIN) -> pd.DataFrame:
+    """`episode_updates` per `bin` episodes and robot: the mean of the means
+    and the max of the maxima; `episode` is the bin's right edge (0 stays 0,
+    1..5 -> 5, ...), so bins of any multiple of `bin` (stats.bin_edges) hold
+    the same episodes as before.  Coarse tables stay coarse when coarsened."""
+    d = updates.assign(episode=-(-updates.episode // bin) * bin)
+    d = d.astype({"update_abs_sum": "float32", "update_abs_max": "float32"})
+    out = d.groupby(["episode", "robot"], sort=True).agg(
+        update_abs_sum=("update_abs_sum", "mean"),
+        update_abs_max=("update_abs_max", "max"),
     )
-    ep = ep.astype(
-        {
-            "episode": "int32",
-            "reward_scara": "float32",
-            "reward_six_axis": "float32",
-            "lam_scara": "float32",
-            "lam_six_axis": "float32",
-        }
+    return out.reset_index().astype(
+        {"update_abs_sum": "float16", "update_abs_max": "float16"}
     )
-    if ep.reward_six_axis.equals(ep.reward_scara):
-        ep = ep.drop(columns="reward_six_axis")
-    return ep
+
+
+def coarse_layers(layers: pd.DataFrame, bin: int = LAYER_BIN) -> pd.DataFrame:
+    """Per `bin` training episodes (`episode_bin`: the bin's start), robot
+    and layer, the mean of active_mask, mean_momentum, active_neuron_share
+    (float16: shares, three digits) and update_abs_sum (float32: it spans
+    1e-42 to 1e3).  From a `layer_table` or a stored, finer-binned one
+    (the mean of its bins); a stored table stays as it is."""
+    if "episode_bin" not in layers:
+        share = layers.active_neurons / layers.neurons
+        layers = layers.assign(episode_bin=layers.episode, active_neuron_share=share)
+    shares = ["active_mask", "mean_momentum", "active_neuron_share"]
+    d = layers.astype(dict.fromkeys([*shares, "update_abs_sum"], "float64"))
+    d = d.assign(episode_bin=d.episode_bin // bin * bin)
+    out = d.groupby(["episode_bin", "robot", "layer"], sort=True)
+    out = out[[*shares, "update_abs_sum"]].mean().reset_index()
+    return out.astype(dict.fromkeys(shares, "float16") | {"update_abs_sum": "float32"})
+
+
+def parquet_bytes(table: pd.DataFrame) -> bytes:
+    """`table` as Parquet in its smallest lossless form we found (a third of
+    pandas' default): no pandas schema (its dtypes survive without), no
+    statistics, zstd level 19; the episode columns delta-coded, every other
+    number byte-split, strings and booleans dictionary-coded."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrow = pa.Table.from_pandas(table, preserve_index=False)
+    numbers = [c for c in table if table[c].dtype.kind in "iuf"]
+    encoding = {
+        c: "DELTA_BINARY_PACKED" if c.startswith("episode") else "BYTE_STREAM_SPLIT"
+        for c in numbers
+    }
+    buf = io.BytesIO()
+    pq.write_table(
+        arrow.replace_schema_metadata(None),
+        buf,
+        compression="zstd",
+        compression_level=19,
+        use_dictionary=[c for c in table if c not in encoding],
+        column_encoding=encoding,
+        write_statistics=False,
+        store_schema=False,
+    )
+    return buf.getvalue()
+
+
+def stored_tables(result: RunResult) -> dict[str, pd.DataFrame]:
+    """The tables a run folder stores: every episode (`compact_episodes`);
+    per UPDATE_BIN training episodes and robot the mean and max Σ|M∘u| of
+    its updates (`coarse_updates`); per LAYER_BIN episodes, robot and layer
+    the mean layer measurements (`coarse_layers`)."""
+    return {
+        "episodes": compact_episodes(result.episodes),
+        "updates": coarse_updates(episode_updates(result.updates)),
+        "layers": coarse_layers(result.layers),
+    }
+
+
+def write_tables(result: RunResult, out: Path) -> None:
+    """The stored tables of a run into the folder `out` (Parquet), each
+    written atomically."""
+    for name, table in stored_tables(result).items():
+        write_atomic(Path(out) / f"{name}.parquet", parquet_bytes(table))
 
 
 def read_table(
     folder: Path, name: str, columns: list[str] | None = None
 ) -> pd.DataFrame:
     """Table `name` (episodes, updates, layers) of the run folder `folder`,
-    with the columns a compact folder leaves out restored: `reward_six_axis`
-    as a copy of `reward_scara`.  Every reader of run tables goes through it."""
-    import pyarrow.parquet as pq
-
-    path = Path(folder) / f"{name}.parquet"
-    if name != "episodes" or "reward_six_axis" in pq.read_schema(path).names:
-        return pd.read_parquet(path, columns=columns)
-    want = columns and [c for c in columns if c != "reward_six_axis"]
-    want = None if columns is None else list(dict.fromkeys([*want, "reward_scara"]))
-    ep = pd.read_parquet(path, columns=want)
-    at = ep.columns.get_loc("reward_scara") + 1
-    ep.insert(at, "reward_six_axis", ep.reward_scara.copy())
-    return ep if columns is None else ep[list(columns)]
-
-
-def compact(result: RunResult, bin_episodes: int = 50) -> dict[str, pd.DataFrame]:
-    """The tables a run folder stores (about 100 KB for 5000 + 4000
-    episodes): every episode, in small types (`compact_episodes`); per
-    UPDATE_BIN training episodes and robot the mean and max Σ|M∘u| of its
-    updates (`coarse_updates`, float16: three digits); per `bin_episodes`
-    episodes, robot and layer the mean layer measurements (`compact_layers`)."""
-    ep = compact_episodes(result.episodes)
-    updates = coarse_updates(episode_updates(result.updates))
-    la = result.layers.assign(
-        episode_bin=result.layers.episode // bin_episodes * bin_episodes,
-        active_neuron_share=result.layers.active_neurons / result.layers.neurons,
-    )
-    cols = ["active_mask", "mean_momentum", "active_neuron_share", "update_abs_sum"]
-    layers = la.groupby(["episode_bin", "robot", "layer"], sort=True)[cols].mean()
-    return {
-        "episodes": ep,
-        "updates": updates,
-        "layers": compact_layers(layers.reset_index()),
-    }
-
-
-def compact_layers(layers: pd.DataFrame) -> pd.DataFrame:
-    """The layer table in small types: the shares (in [0, 1]) as float16
-    (three digits), Σ|M∘u| as float32 (it spans 1e-42 to 1e3)."""
-    return layers.astype(
-        {
-            "active_mask": "float16",
-            "mean_momentum": "float16",
-            "active_neuron_share": "float16",
-            "update_abs_sum": "float32",
-        }
-    )
-
-
-def write_tables(result: RunResult, out: Path) -> None:
-    """The compact tables of a run into the folder `out` (Parquet)."""
-    out.mkdir(parents=True, exist_ok=True)
-    for name, table in compact(result).items():
-        write_table(out / f"{name}.parquet", table)
+    episodes with the `derived_columns` a folder leaves out restored.  Every
+    reader of run tables goes through it."""
+    table = pd.read_parquet(Path(folder) / f"{name}.parquet")
+    if name == "episodes":
+        missing = {c: v for c, v in derived_columns(table).items() if c not in table}
+        table = table.assign(**missing)[list(EPISODE_COLUMNS)]
+    return table if columns is None else table[list(columns)]
 
 
 def save(
     result: RunResult, out: Path, command: list[str] | None = None, seconds: float = 0.0
 ) -> None:
-    """A run folder: config.json, the compact tables (Parquet), networks.pt
+    """A run folder: config.json, the stored tables (Parquet), networks.pt
     (the trained weights, `torch.load(..., weights_only=True)`) and, last,
     summary.json: a folder without it is unfinished."""
     write_tables(result, out)
@@ -460,52 +469,3 @@ def round_figures(rows: list[dict[str, Any]], digits: int = 6) -> list[dict[str,
         return x
 
     return [{k: r(v) for k, v in row.items()} for row in rows]
-
-
-def _is_coarse(updates: pd.DataFrame) -> bool:
-    return bool((updates.episode % UPDATE_BIN == 0).all())
-
-
-def compact_run(runs: Path, key: str) -> bool:
-    """Rewrite the sweep's stored run `key` in `runs` (runs/<key>.json and
-    runs/<key>/*.parquet) in the compact form: first, from the full old
-    tables, the `schedule_figures` into the JSON's summary (and its curve
-    rounded, `round_figures`, one row a line), then episodes without a
-    duplicate `reward_six_axis`, `coarse_updates` and `compact_layers`; each
-    file written atomically.
-    Idempotent: returns whether anything changed."""
-    path, folder = Path(runs) / f"{key}.json", Path(runs) / key
-    data = json.loads(path.read_text())
-    summary, changed = data["summary"], False
-    updates = pd.read_parquet(folder / "updates.parquet")
-    if not {"first_empty_start_success", "spike_ratio"} <= set(summary):
-        if _is_coarse(updates):
-            raise ValueError(f"{folder}: coarse updates but no figures in {path.name}")
-        episodes = read_table(folder, "episodes", EMPTY_START)
-        config = data["config"]
-        summary.update(
-            schedule_figures(
-                episodes, updates, config["eta_repeat"], config["episodes"]
-            )
-        )
-        changed = True
-    curve = round_figures(data.get("curve", []))
-    if curve != data.get("curve", []):
-        data["curve"], changed = curve, True
-    if changed:
-        write_json(path, data, rows="curve")
-    import pyarrow.parquet as pq
-
-    tables = {}  # the tables to rewrite
-    if "reward_six_axis" in pq.read_schema(folder / "episodes.parquet").names:
-        ep = compact_episodes(pd.read_parquet(folder / "episodes.parquet"))
-        if "reward_six_axis" not in ep:
-            tables["episodes"] = ep
-    if not _is_coarse(updates):
-        tables["updates"] = coarse_updates(updates)
-    layers = pd.read_parquet(folder / "layers.parquet")
-    if (layers.dtypes != compact_layers(layers).dtypes).any():
-        tables["layers"] = compact_layers(layers)
-    for name, table in tables.items():
-        write_table(folder / f"{name}.parquet", table)
-    return changed or bool(tables)

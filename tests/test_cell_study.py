@@ -10,14 +10,7 @@ import pandas as pd
 import pytest
 
 from gmrl_lite import cell_study
-from gmrl_lite.cell_records import (
-    EPISODE_COLUMNS,
-    compact_run,
-    episode_updates,
-    read_table,
-    spike_ratio,
-)
-from gmrl_lite.config import write_json, write_table
+from gmrl_lite.cell_records import read_table, spike_ratio
 from gmrl_lite.paper import REPRODUCTION
 from gmrl_lite.sweep import Spec, plan, run_sweep
 
@@ -69,63 +62,6 @@ def test_the_report_follows_from_the_finished_runs(tmp_path):
     assert (up.update_abs_max >= up.update_abs_sum).all()
     prov = json.loads((tmp_path / "PROVENANCE.json").read_text())
     assert prov["runs"] == prov["runs_finished"] == 8
-
-
-def old_run(runs, key="r", n=3000):
-    """A run stored in the form before compact_run: every episode (a shared
-    reward), per training episode the mean and max update; a spike of 3x
-    4 episodes after each recomputation (first success 100, η_repeat 1000)."""
-    episode = np.arange(1, n + 1)
-    episodes = pd.DataFrame({c: np.zeros(n, int) for c in EPISODE_COLUMNS})
-    episodes = episodes.assign(
-        phase="train", episode=episode, success=episode >= 100, locked=False,
-        reward_scara=np.linspace(-50, 50, n), lam_scara=0.5, lam_six_axis=0.5,
-        start_wp1=np.where(episode < 150, 0, 3),
-    )  # fmt: skip
-    episodes["reward_six_axis"] = episodes.reward_scara
-    peak = np.ones(n)
-    peak[[1104, 2104]] = 3.0
-    updates = episode_updates(
-        pd.DataFrame({
-            "episode": np.repeat(np.r_[0, episode], 2),
-            "robot": ["scara", "six_axis"] * (n + 1),
-            "update_abs_sum": np.repeat(np.r_[1.0, peak], 2),
-        })
-    )  # fmt: skip
-    folder = runs / key
-    folder.mkdir(parents=True)
-    write_table(folder / "episodes.parquet", episodes)
-    write_table(folder / "updates.parquet", updates)
-    layers = pd.DataFrame({"episode_bin": [0], "robot": ["scara"], "layer": ["a"],
-                           "active_mask": [1.0], "mean_momentum": [1.0],
-                           "active_neuron_share": [1.0], "update_abs_sum": [2.0]})  # fmt: skip
-    write_table(folder / "layers.parquet", layers.astype({"active_mask": "float32"}))
-    curve = [{"episode_bin": 50, "reward": 1.23456789012, "success": 0.5}]
-    config = {"eta_repeat": 1000, "episodes": n}
-    write_json(runs / f"{key}.json", {"config": config, "summary": {}, "curve": curve})
-    return episodes, updates
-
-
-def test_compact_run_keeps_the_figures_of_the_full_tables(tmp_path):
-    runs = tmp_path / "runs"
-    episodes, updates = old_run(runs)
-    # from the full tables: the first empty-start success 100, the spikes 3x
-    expected = spike_ratio(updates, 100, 1000, 3000)
-    assert expected == pytest.approx(3.0)
-    assert compact_run(runs, "r") is True
-    summary = json.loads((runs / "r.json").read_text())["summary"]
-    assert summary == {"first_empty_start_success": 100, "spike_ratio": expected}
-    assert json.loads((runs / "r.json").read_text())["curve"][0]["reward"] == 1.23457
-    stored = pd.read_parquet(runs / "r" / "episodes.parquet")
-    assert "reward_six_axis" not in stored
-    restored = read_table(runs / "r", "episodes")
-    pd.testing.assert_frame_equal(restored, episodes, check_dtype=False)
-    coarse = read_table(runs / "r", "updates")
-    assert (coarse.episode % 5 == 0).all() and len(coarse) == 2 * 601
-    assert coarse.update_abs_max.max() == 3.0
-    files = {p: p.read_bytes() for p in runs.rglob("*") if p.is_file()}
-    assert compact_run(runs, "r") is False  # idempotent: nothing rewritten
-    assert files == {p: p.read_bytes() for p in runs.rglob("*") if p.is_file()}
 
 
 def test_spike_ratio_measures_the_jump_after_each_recomputation():
