@@ -1,7 +1,7 @@
 """A robot-cell run's records: the episodes of a batch of runs as they end,
 their tables, the headline figures, and what a run folder stores.
 
-A run folder stores compact tables (about 75 KB with the sweep's JSON for
+A run folder stores compact tables (with the sweep's JSON about 80 KB for
 5000 + 4000 episodes); `read_table` reads them back, restoring the columns
 they leave out.  scripts/compact_cell_runs.py rewrites runs stored in older
 forms into this one."""
@@ -412,22 +412,18 @@ def parquet_bytes(table: pd.DataFrame) -> bytes:
     return buf.getvalue()
 
 
-def stored_tables(result: RunResult) -> dict[str, pd.DataFrame]:
-    """The tables a run folder stores: every episode (`compact_episodes`);
-    per UPDATE_BIN training episodes and robot the mean and max Σ|M∘u| of
-    its updates (`coarse_updates`); per LAYER_BIN episodes, robot and layer
-    the mean layer measurements (`coarse_layers`)."""
-    return {
+def write_tables(result: RunResult, out: Path) -> None:
+    """The tables a run folder stores, each written atomically into the
+    folder `out` (`parquet_bytes`): every episode (`compact_episodes`); per
+    UPDATE_BIN training episodes and robot the mean and max Σ|M∘u| of its
+    updates (`coarse_updates`); per LAYER_BIN episodes, robot and layer the
+    mean layer measurements (`coarse_layers`)."""
+    tables = {
         "episodes": compact_episodes(result.episodes),
         "updates": coarse_updates(episode_updates(result.updates)),
         "layers": coarse_layers(result.layers),
     }
-
-
-def write_tables(result: RunResult, out: Path) -> None:
-    """The stored tables of a run into the folder `out` (Parquet), each
-    written atomically."""
-    for name, table in stored_tables(result).items():
+    for name, table in tables.items():
         write_atomic(Path(out) / f"{name}.parquet", parquet_bytes(table))
 
 

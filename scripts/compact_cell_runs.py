@@ -1,6 +1,6 @@
 """Rewrite stored robot-cell runs in the form `cell_records.save` writes
-(issue 18 item 7, issue 20 item 3): about 75 KB per run by `du -b` instead
-of ~115 KB (the first compact form) or ~184 KB (the original one).
+(issue 18 item 7, issue 20 item 3): about 80 KB per run (JSON and tables)
+instead of ~115 KB (the first compact form) or ~184 KB (the original one).
 
     PYTHONPATH=. python scripts/compact_cell_runs.py [STUDY_FOLDER ...]
 
