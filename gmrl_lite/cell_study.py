@@ -50,7 +50,10 @@ from gmrl_lite.sweep import Spec, load, run_sweep, write_tables
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "sweeps" / "robot_cell_study.toml"
 DEFAULT_OUT = ROOT / "data" / "robot_cell"
+CONFOUNDS_SPEC = ROOT / "sweeps" / "robot_cell_confounds.toml"
+CONFOUNDS_OUT = ROOT / "data" / "robot_cell_confounds"
 METHODS = ("wogm", "f-wgm", "u-wgm", "m-wgm", "am-wgm")
+GM = METHODS[1:]
 
 
 def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
@@ -83,26 +86,30 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+VARIANTS = (  # (config field, its name in a variant, the study's value, methods)
+    ("lr", "lr", PAPER_LR, METHODS),
+    ("placement", "placement", "update", GM),
+    ("rule", "rule", "improvement", ("am-wgm",)),
+    ("alpha", "α", 0.001, ("am-wgm",)),
+    ("mask_init", "M₀", 1.0, ("m-wgm", "am-wgm")),
+    ("eta_start", "η₀", None, METHODS),
+    ("num_envs", "cells", 16, METHODS),
+    ("train_start", "start", "random", METHODS),
+)
+
+
 def variant(config: dict) -> str:
     """How a run's config departs from the study's settings (issue 20's
-    confounds), e.g. "lr=0.001 placement=grad"; "" for the study's own runs."""
+    confounds), e.g. "lr=0.001 placement=grad"; "" for the study's own runs.
+    A field a method does not use (WOGM's placement) or left unset is no
+    departure."""
     method, parts = config["method"], []
-    if config.get("lr") is not None and config["lr"] != PAPER_LR[method]:
-        parts.append(f"lr={config['lr']:g}")
-    if config.get("placement", "update") != "update" and method != "wogm":
-        parts.append(f"placement={config['placement']}")
-    if method == "am-wgm" and config.get("rule", "improvement") != "improvement":
-        parts.append(f"rule={config['rule']}")
-    if method == "am-wgm" and config.get("alpha", 0.001) != 0.001:
-        parts.append(f"α={config['alpha']:g}")
-    if method in ("m-wgm", "am-wgm") and config.get("mask_init", 1.0) != 1.0:
-        parts.append(f"M₀={config['mask_init']:g}")
-    if config.get("eta_start") is not None:
-        parts.append(f"η₀={config['eta_start']}")
-    if config.get("num_envs", 16) != 16:
-        parts.append(f"cells={config['num_envs']}")
-    if config.get("train_start", "random") != "random":
-        parts.append(f"start={config['train_start']}")
+    for field, name, usual, methods in VARIANTS:
+        value = config.get(field)
+        usual = usual[method] if isinstance(usual, dict) else usual
+        if method in methods and value is not None and value != usual:
+            text = f"{value:g}" if isinstance(value, float) else value
+            parts.append(f"{name}={text}")
     return " ".join(parts)
 
 
@@ -111,9 +118,7 @@ def setting(row: pd.Series) -> str:
     then its variant (if any)."""
     name = row["method"]
     if row["network"] != "10x10":
-        name = f"{row['method']} {row['network']}" + (
-            f" λ={row['lam']}" if row["method"] != "wogm" else ""
-        )
+        name += f" {row['network']}" + (f" λ={row['lam']}" if name != "wogm" else "")
     extra = row.get("variant", "")
     return f"{name} {extra}" if isinstance(extra, str) and extra else name
 
@@ -131,64 +136,67 @@ def by_setting(
     return dict(list(summary.groupby("setting", sort=False)))
 
 
-def report(summary: pd.DataFrame, episodes_limit: int = 5000) -> pd.DataFrame:
-    """Per setting, over seeds: IQM and 95 % bootstrap CI of the headline
-    figures (`converged`: a lower bound where runs never converged)."""
-    figures = (
-        "converged",
-        "train_first_success_episode",
-        "test_success_rate",
-        "test_reward_scara",
-        "test_task_time_median",
-        "test_wp_per_episode",
-    )
+FIGURES = (
+    "converged",
+    "train_first_success_episode",
+    "test_success_rate",
+    "test_reward_scara",
+    "test_task_time_median",
+    "test_wp_per_episode",
+)
+"""The headline figures of a setting (table.csv)."""
+
+
+def report(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Per setting (`by`: setting -> runs), over seeds: IQM and 95 % bootstrap
+    CI of the headline figures (`converged`: a lower bound where runs never
+    converged)."""
     rows = []
-    for name, group in by_setting(summary, episodes_limit).items():
+    for name, group in by.items():
         row: dict[str, object] = {"setting": name, "seeds": len(group)}
-        for col in figures:
-            x = group[col].dropna().to_numpy(float)
-            if len(x):
-                lo, hi = bootstrap_ci(x)
-                row[f"{col}_iqm"], row[f"{col}_lo"], row[f"{col}_hi"] = iqm(x), lo, hi
+        for col in FIGURES:
+            if len(x := group[col].dropna().to_numpy(float)):
+                row[f"{col}_iqm"] = iqm(x)
+                row[f"{col}_lo"], row[f"{col}_hi"] = bootstrap_ci(x)
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def compare(
-    by: dict, claim: str, a: str, b: str, col: str, higher: bool
-) -> dict | None:
-    """Setting `a` against `b` (names in `by`: setting -> runs) on figure
-    `col`: mean of a − mean of b with a 95 % bootstrap CI, P(a better than b)
-    and the verdict on "a is better"; None if either has no value."""
-    if a not in by or b not in by:
-        return None
-    x, y = by[a][col].dropna().to_numpy(float), by[b][col].dropna().to_numpy(float)
-    if len(x) == 0 or len(y) == 0:
-        return None
-    lo, hi = difference_ci(x, y)
-    sign = 1 if higher else -1
-    return {
-        "claim": claim,
-        "a": a,
-        "b": b,
-        "figure": col,
-        "difference": float(x.mean() - y.mean()),
-        "ci_low": lo,
-        "ci_high": hi,
-        "p_improvement": probability_of_improvement(sign * x, sign * y),
-        "verdict": verdict(lo, hi, better_is_higher=higher)
-        if min(len(x), len(y)) >= 2
-        else "too few seeds",
-    }
+def compare(by: dict[str, pd.DataFrame], comparisons: list[tuple]) -> pd.DataFrame:
+    """Per (name, a, b, figure) of `comparisons`: setting a against b (names
+    in `by`: setting -> runs), mean of a − mean of b with a 95 % bootstrap CI,
+    P(a better than b) and the verdict on "a is better" (`HIGHER` says which
+    way is better); a comparison without values on both sides is left out."""
+    rows = []
+    for name, a, b, col in comparisons:
+        if a not in by or b not in by:
+            continue
+        x, y = (by[s][col].dropna().to_numpy(float) for s in (a, b))
+        if len(x) == 0 or len(y) == 0:
+            continue
+        lo, hi = difference_ci(x, y)
+        sign = 1 if HIGHER[col] else -1
+        rows.append(
+            {
+                "claim": name,
+                "a": a,
+                "b": b,
+                "figure": col,
+                "difference": float(x.mean() - y.mean()),
+                "ci_low": lo,
+                "ci_high": hi,
+                "p_improvement": probability_of_improvement(sign * x, sign * y),
+                "verdict": verdict(lo, hi, better_is_higher=HIGHER[col])
+                if min(len(x), len(y)) >= 2
+                else "too few seeds",
+            }
+        )
+    return pd.DataFrame(rows)
 
 
-def claims(summary: pd.DataFrame | dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Each of the paper's `COMPARISONS` that the runs can judge, as (ours −
-    other) with a 95 % bootstrap CI and P(improvement).  `summary`: one row
-    per run, or its runs by setting (`by_setting`)."""
-    by = summary if isinstance(summary, dict) else by_setting(summary)
-    rows = [compare(by, *c, HIGHER[c[3]]) for c in COMPARISONS]
-    return pd.DataFrame([r for r in rows if r is not None])
+def claims(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Each of the paper's `COMPARISONS` that the runs (by setting) can judge."""
+    return compare(by, COMPARISONS)
 
 
 def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
@@ -203,40 +211,179 @@ def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
         verdicts = [f["verdict"] for f in found]
         held = verdicts.count("reproduced")
         if not found:
-            verdict_ = "not tested"
+            outcome = "not tested"
         elif held == len(found):
-            verdict_ = "reproduced"
+            outcome = "reproduced"
         elif held:
-            verdict_ = "partly"
+            outcome = "partly"
         elif "contradicted" in verdicts:
-            verdict_ = "contradicted"
+            outcome = "contradicted"
         else:
-            verdict_ = "not reproduced"
+            outcome = "not reproduced"
         evidence = "; ".join(
             f"{f.name} ({f['figure']}): {f['difference']:.3g} "
             f"[{f['ci_low']:.3g}, {f['ci_high']:.3g}] → {f['verdict']}"
             for f in found
         )
-        rows.append((claim, len(found), held, verdict_, evidence))
+        rows.append((claim, len(found), held, outcome, evidence))
     columns = ["claim", "comparisons", "held", "verdict", "evidence"]
     return pd.DataFrame(rows, columns=columns)
+
+
+def _summarise(root: Path, episodes: int) -> tuple[pd.DataFrame, dict]:
+    """Write summary.csv and table.csv of the runs in `root`; returns the
+    summary and its runs by setting."""
+    summary = summary_frame(root)
+    by = by_setting(summary, episodes)
+    write_table(root / "summary.csv", summary)
+    write_table(root / "table.csv", report(by))
+    return summary, by
 
 
 def write_report(root: Path = DEFAULT_OUT, episodes: int = 5000) -> pd.DataFrame:
     """(Re)write summary.csv, table.csv, claims.csv and reproduction.csv of
     the study in `root` from its finished runs; returns the summary."""
-    summary = summary_frame(root)
-    write_table(root / "summary.csv", summary)
-    write_table(root / "table.csv", report(summary, episodes))
-    claim_table = claims(summary)
+    summary, by = _summarise(root, episodes)
+    claim_table = claims(by)
     write_table(root / "claims.csv", claim_table)
     write_table(root / "reproduction.csv", reproduction(claim_table))
+    return summary
+
+
+def confound_pairs() -> list[tuple[str, str, str]]:
+    """(question, a, b): each confound-controlled comparison of setting a with b."""
+    pairs = [("WOGM at GM's learning rate", "wogm lr=0.002", "wogm")]
+    for m in GM:
+        pairs += [
+            ("every method at lr 1e-3", f"{m} lr=0.001", "wogm"),
+            ("every method at lr 2e-3", m, "wogm lr=0.002"),
+            ("GM at half its learning rate", f"{m} lr=0.001", m),
+        ]
+    against_both = (  # (question, methods, variants): each against wogm and itself
+        ("mask on the gradient", ("f-wgm", "u-wgm", "m-wgm"), ("placement=grad",)),
+        (
+            "AM-WGM's rule and α",
+            ("am-wgm",),
+            ("rule=paper", "α=0.05", "rule=paper α=0.05"),
+        ),
+        ("M_ζ starting at 0", ("m-wgm", "am-wgm"), ("M₀=0",)),
+        (
+            "the first success of any start",
+            ("f-wgm", "u-wgm"),
+            ("η₀=first_any_success",),
+        ),
+    )
+    for question, methods, variants in against_both:
+        for m in methods:
+            for v in variants:
+                pairs += [(question, f"{m} {v}", "wogm"), (question, f"{m} {v}", m)]
+    for start in ("empty", "random"):
+        cell = f"cells=1 start={start}"
+        question = f"the paper's single cell, {start} starts"
+        pairs += [(question, f"{m} {cell}", f"wogm {cell}") for m in GM]
+    return pairs
+
+
+CONFOUND_FIGURES = ("converged", "test_reward_scara", "test_task_time_median")
+SIDE = {
+    "reproduced": "a better",
+    "contradicted": "b better",
+    "inconclusive": "no difference shown",
+}
+
+
+def confounds(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Each confound-controlled comparison on each headline figure: a − b
+    [95 % CI], P(a better) and which side the CI says is better."""
+    pairs = [(*p, col) for p in confound_pairs() for col in CONFOUND_FIGURES]
+    table = compare(by, pairs).rename(columns={"claim": "question"})
+    return table.replace({"verdict": SIDE})
+
+
+VIEWS = {  # the paper's claims judged again, each method's runs replaced by these
+    "the paper's single cell": {m: f"{m} cells=1 start=empty" for m in METHODS},
+    "every method at lr 1e-3": {m: f"{m} lr=0.001" for m in GM},
+    "every method at lr 2e-3": {"wogm": "wogm lr=0.002"},
+}
+LR_CONTROLLED = ("every method at lr 1e-3", "every method at lr 2e-3")
+
+
+def _judged(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The paper's claims judged from the runs `by` setting, by claim, with
+    `cell`: "verdict (held/comparisons)"."""
+    t = reproduction(claims(by)).set_index("claim")
+    t["cell"] = (
+        t.verdict + " (" + t.held.astype(str) + "/" + t.comparisons.astype(str) + ")"
+    )
+    return t
+
+
+def _agreed(verdicts: pd.Series) -> str:
+    """The verdict the equal-learning-rate views agree on."""
+    v = verdicts.dropna().unique()
+    if len(v) == 0:
+        return "not controlled"
+    return v[0] if len(v) == 1 else "depends on the learning rate"
+
+
+def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Per claim of the paper: what it says, our verdict in the study's setting
+    (16 cells per update, exploring starts, GM at twice WOGM's learning rate),
+    in the paper's single cell, with every method at one learning rate (each
+    of VIEWS, on the 2×10 network; "not run" where no comparison could be
+    made), and the verdict with the learning rate controlled: the two
+    equal-rate verdicts if they agree, else "depends on the learning rate"."""
+    ours = _judged(by)
+    table = pd.DataFrame({"paper": ours.index.map(PAPER_SAYS), "ours": ours.cell})
+    equal_rates = pd.DataFrame(index=ours.index)
+    for name, swap in VIEWS.items():
+        runs = {m: by[swap.get(m, m)] for m in METHODS if swap.get(m, m) in by}
+        seen = _judged(runs if len(runs) == len(METHODS) else {})
+        table[name] = seen.cell.where(seen.comparisons > 0, "not run")
+        if name in LR_CONTROLLED:
+            equal_rates[name] = seen.verdict.where(seen.comparisons > 0)
+    table["verdict, learning rate controlled"] = equal_rates.apply(_agreed, axis=1)
+    return table.reset_index()
+
+
+def all_runs() -> dict[str, pd.DataFrame]:
+    """The runs of the study and of the confound settings, by setting (from
+    the summary.csv each folder's report wrote)."""
+    frames = [
+        pd.read_csv(root / "summary.csv")
+        for root in (DEFAULT_OUT, CONFOUNDS_OUT)
+        if (root / "summary.csv").exists()
+    ]
+    summary = pd.concat(frames, ignore_index=True)
+    summary["variant"] = summary["variant"].fillna("") if "variant" in summary else ""
+    return by_setting(summary)
+
+
+def write_confounds() -> pd.DataFrame:
+    """(Re)write CONFOUNDS_OUT's summary.csv, table.csv, confounds.csv and
+    reproduction.csv (the claims with the learning rate controlled)."""
+    summary, _ = _summarise(CONFOUNDS_OUT, 5000)
+    by = all_runs()
+    write_table(CONFOUNDS_OUT / "confounds.csv", confounds(by))
+    write_table(CONFOUNDS_OUT / "reproduction.csv", controlled_reproduction(by))
     return summary
 
 
 def num(x: float) -> str:
     """A figure as the README writes it: whole numbers from 10 up, else 3 digits."""
     return f"{x:.0f}" if abs(x) >= 10 else f"{x:.3g}"
+
+
+def _difference(r: object) -> str:
+    """A comparison's row as the README writes it: difference [CI]."""
+    return f"{num(r.difference)} [{num(r.ci_low)}, {num(r.ci_high)}]"
+
+
+def md_table(frame: pd.DataFrame) -> list[str]:
+    """The lines of a markdown table of `frame`, its columns the header."""
+    rows = [frame.columns, *frame.itertuples(index=False)]
+    lines = ["| " + " | ".join(map(str, r)) + " |" for r in rows]
+    return [lines[0], "|" + " --- |" * len(frame.columns), *lines[1:]]
 
 
 TABLE_FIGURES = (  # (table.csv figure, README header, digits)
@@ -248,30 +395,19 @@ TABLE_FIGURES = (  # (table.csv figure, README header, digits)
 )
 
 
-def md_table(head: list[str], rows: list[list[object]]) -> list[str]:
-    """The lines of a markdown table."""
-    cells = ["| " + " | ".join(map(str, r)) + " |" for r in [head, *rows]]
-    return [cells[0], "|" + " --- |" * len(head), *cells[1:]]
-
-
 def markdown(root: Path = DEFAULT_OUT) -> str:
     """The README's two tables of the study in `root`: per setting IQM [95 %
     CI], and the paper's claims with their comparisons (ours − other [CI])."""
-    rows = []
-    for _, r in pd.read_csv(root / "table.csv").iterrows():
-        rows.append([r.setting, r.seeds])
-        for name, _, d in TABLE_FIGURES:
-            lo, mid, hi = (r[f"{name}_{k}"] for k in ("lo", "iqm", "hi"))
-            rows[-1].append(f"{mid:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]")
-    lines = md_table(["setting", "seeds", *(h for _, h, _ in TABLE_FIGURES)], rows)
-    claim_table, rows = pd.read_csv(root / "claims.csv").set_index("claim"), []
-    for _, r in pd.read_csv(root / "reproduction.csv").iterrows():
-        parts = dict(REPRODUCTION)[r.claim]
-        found = [claim_table.loc[p] for p in parts if p in claim_table.index]
+    t = pd.read_csv(root / "table.csv")
+    table = t[["setting", "seeds"]].copy()
+    for name, head, d in TABLE_FIGURES:
+        cols = zip(*(t[f"{name}_{k}"] for k in ("iqm", "lo", "hi")), strict=True)
+        table[head] = [f"{m:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]" for m, lo, hi in cols]
+    found, rows = pd.read_csv(root / "claims.csv").set_index("claim"), []
+    for r in pd.read_csv(root / "reproduction.csv").itertuples():
+        parts = [found.loc[p] for p in dict(REPRODUCTION)[r.claim] if p in found.index]
         evidence = "; ".join(
-            f"{f.a} vs {f.b}, {f.figure}: {num(f.difference)} "
-            f"[{num(f.ci_low)}, {num(f.ci_high)}]"
-            for f in found
+            f"{f.a} vs {f.b}, {f.figure}: {_difference(f)}" for f in parts
         )
         rows.append(
             [r.claim, f"{r.held} of {r.comparisons}", f"**{r.verdict}**", evidence]
@@ -282,166 +418,30 @@ def markdown(root: Path = DEFAULT_OUT) -> str:
         "verdict",
         "our figures: ours − other [95 % CI]",
     ]
-    return "\n".join([*lines, "", *md_table(head, rows)]) + "\n"
-
-
-CONFOUNDS_SPEC = ROOT / "sweeps" / "robot_cell_confounds.toml"
-CONFOUNDS_OUT = ROOT / "data" / "robot_cell_confounds"
-CONFOUND_FIGURES = ("converged", "test_reward_scara", "test_task_time_median")
-SIDE = {
-    "reproduced": "a better",
-    "contradicted": "b better",
-    "inconclusive": "no difference shown",
-}
-
-
-def confound_pairs() -> list[tuple[str, str, str]]:
-    """(question, a, b): each confound-controlled comparison of setting a with b."""
-    pairs = [("WOGM at GM's learning rate", "wogm lr=0.002", "wogm")]
-    for m in METHODS[1:]:
-        pairs += [
-            ("every method at lr 1e-3", f"{m} lr=0.001", "wogm"),
-            ("every method at lr 2e-3", m, "wogm lr=0.002"),
-            ("GM at half its learning rate", f"{m} lr=0.001", m),
-        ]
-    for m in ("f-wgm", "u-wgm", "m-wgm"):
-        pairs += [
-            ("mask on the gradient", f"{m} placement=grad", "wogm"),
-            ("mask on the gradient", f"{m} placement=grad", m),
-        ]
-    for v in ("rule=paper", "α=0.05", "rule=paper α=0.05"):
-        pairs += [
-            ("AM-WGM's rule and α", f"am-wgm {v}", "wogm"),
-            ("AM-WGM's rule and α", f"am-wgm {v}", "am-wgm"),
-        ]
-    for m in ("m-wgm", "am-wgm"):
-        pairs += [
-            ("M_ζ starting at 0", f"{m} M₀=0", "wogm"),
-            ("M_ζ starting at 0", f"{m} M₀=0", m),
-        ]
-    for m in ("f-wgm", "u-wgm"):
-        pairs += [
-            ("the first success of any start", f"{m} η₀=first_any_success", "wogm"),
-            ("the first success of any start", f"{m} η₀=first_any_success", m),
-        ]
-    for start in ("empty", "random"):
-        cell = f"cells=1 start={start}"
-        pairs += [
-            (f"the paper's single cell, {start} starts", f"{m} {cell}", f"wogm {cell}")
-            for m in METHODS[1:]
-        ]
-    return pairs
-
-
-def confounds(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Each confound-controlled comparison on each headline figure: a − b
-    [95 % CI], P(a better) and which side the CI says is better."""
-    rows = []
-    for question, a, b in confound_pairs():
-        for col in CONFOUND_FIGURES:
-            row = compare(by, question, a, b, col, HIGHER[col])
-            if row is not None:
-                row["verdict"] = SIDE.get(row["verdict"], row["verdict"])
-                rows.append({"question": row.pop("claim"), **row})
-    return pd.DataFrame(rows)
-
-
-VIEWS = {  # the paper's claims judged again, each method's runs replaced by these
-    "the paper's single cell": {m: f"{m} cells=1 start=empty" for m in METHODS},
-    "every method at lr 1e-3": {m: f"{m} lr=0.001" for m in METHODS[1:]},
-    "every method at lr 2e-3": {"wogm": "wogm lr=0.002"},
-}
-LR_CONTROLLED = ("every method at lr 1e-3", "every method at lr 2e-3")
-
-
-def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Per claim of the paper: what it says, our verdict in the study's setting
-    (16 cells per update, exploring starts, GM at twice WOGM's learning rate),
-    in the paper's single cell, with every method at one learning rate (each
-    of VIEWS, on the 2×10 network), and the verdict with the learning rate
-    controlled: the two equal-rate verdicts if they agree, else "depends on
-    the learning rate"."""
-    ours = reproduction(claims(by)).set_index("claim")
-    table = pd.DataFrame(
-        {
-            "claim": ours.index,
-            "paper": [PAPER_SAYS[c] for c in ours.index],
-            "ours": [
-                f"{r.verdict} ({r.held}/{r.comparisons})" for r in ours.itertuples()
-            ],
-        }
-    )
-    controlled = {c: [] for c in ours.index}
-    for name, swap in VIEWS.items():
-        runs = {m: by[swap.get(m, m)] for m in METHODS if swap.get(m, m) in by}
-        seen = (
-            reproduction(claims(runs)).set_index("claim")
-            if len(runs) == len(METHODS)
-            else None
-        )
-        cells = []
-        for c in ours.index:
-            r = None if seen is None or not seen.loc[c, "comparisons"] else seen.loc[c]
-            cells.append(
-                "not run" if r is None else f"{r.verdict} ({r.held}/{r.comparisons})"
-            )
-            if r is not None and name in LR_CONTROLLED:
-                controlled[c].append(r.verdict)
-        table[name] = cells
-    table["verdict, learning rate controlled"] = [
-        "not controlled"
-        if not v
-        else v[0]
-        if len(set(v)) == 1
-        else "depends on the learning rate"
-        for v in controlled.values()
-    ]
-    return table
-
-
-def all_runs() -> dict[str, pd.DataFrame]:
-    """The runs of the study and of the confound settings, by setting (from
-    the summary.csv each folder's report wrote)."""
-    frames = [
-        pd.read_csv(root / "summary.csv", keep_default_na=True)
-        for root in (DEFAULT_OUT, CONFOUNDS_OUT)
-        if (root / "summary.csv").exists()
-    ]
-    summary = pd.concat(frames, ignore_index=True)
-    summary["variant"] = summary["variant"].fillna("") if "variant" in summary else ""
-    return by_setting(summary)
-
-
-def write_confounds(episodes: int = 5000) -> pd.DataFrame:
-    """(Re)write CONFOUNDS_OUT's summary.csv, table.csv, confounds.csv and
-    reproduction.csv (the claims with the learning rate controlled)."""
-    summary = summary_frame(CONFOUNDS_OUT)
-    write_table(CONFOUNDS_OUT / "summary.csv", summary)
-    write_table(CONFOUNDS_OUT / "table.csv", report(summary, episodes))
-    by = all_runs()
-    write_table(CONFOUNDS_OUT / "confounds.csv", confounds(by))
-    write_table(CONFOUNDS_OUT / "reproduction.csv", controlled_reproduction(by))
-    return summary
+    claim_table = pd.DataFrame(rows, columns=head)
+    return "\n".join([*md_table(table), "", *md_table(claim_table)]) + "\n"
 
 
 def confounds_markdown() -> str:
     """The README's tables of the confounds: the paper's claims with the
     learning rate controlled, and each controlled comparison (a − b [CI])."""
-    table = pd.read_csv(CONFOUNDS_OUT / "reproduction.csv")
-    lines = md_table(list(table.columns), list(table.itertuples(index=False)))
+    lines = md_table(pd.read_csv(CONFOUNDS_OUT / "reproduction.csv"))
     pairs = pd.read_csv(CONFOUNDS_OUT / "confounds.csv")
+    pairs["text"] = [f"{_difference(r)} {r.verdict}" for r in pairs.itertuples()]
     seeds = {k: len(g) for k, g in all_runs().items()}
     rows = []
     for (q, a, b), g in pairs.groupby(["question", "a", "b"], sort=False):
-        rows.append([q, f"{a} ({seeds.get(a, 0)})", f"{b} ({seeds.get(b, 0)})"])
-        for f in CONFOUND_FIGURES:
-            r = g[g.figure == f].iloc[:1]
-            rows[-1] += [
-                f"{num(x.difference)} [{num(x.ci_low)}, {num(x.ci_high)}] {x.verdict}"
-                for x in r.itertuples()
-            ] or [""]
-    head = ["question", "a", "b", *CONFOUND_FIGURES]
-    return "\n".join([*lines, "", *md_table(head, rows)]) + "\n"
+        text = dict(zip(g.figure, g.text, strict=True))
+        rows.append(
+            [
+                q,
+                f"{a} ({seeds.get(a, 0)})",
+                f"{b} ({seeds.get(b, 0)})",
+                *(text.get(f, "") for f in CONFOUND_FIGURES),
+            ]
+        )
+    table = pd.DataFrame(rows, columns=["question", "a", "b", *CONFOUND_FIGURES])
+    return "\n".join([*lines, "", *md_table(table)]) + "\n"
 
 
 STUDIES = {  # name: (spec, report folder, write the report, the README's tables)
