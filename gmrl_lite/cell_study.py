@@ -1,31 +1,24 @@
-"""The paper's robot-cell study and its confounds: their runs, their
-settings, and the paper's claims judged from them (`python -m gmrl_lite study
-robot-cell`, `... study robot-cell-confounds`).
+"""The paper's robot-cell study and its confounds, and the paper's claims
+judged from their runs (`python -m gmrl_lite study robot-cell`, `... study
+robot-cell-confounds`).
 
-The study's runs are the sweep spec `sweeps/robot_cell_study.toml` (WOGM, F-,
-U-, M- and AM-WGM on the paper's 2×10 network, and the robustness runs on a
-3×20 network, 30 seeds each, 5000 training + 4000 test episodes), run by the
-sweep engine into `data/robot_cell/` (results.csv, curves.csv and per run
-`runs/<key>.json` and `runs/<key>/{episodes,updates,layers}.parquet`, read
-with `cell_records.read_table`).  From them `write_report` writes:
+The study (`sweeps/robot_cell_study.toml`: WOGM, F-, U-, M- and AM-WGM on the
+paper's 2×10 network and the robustness runs on 3×20, 30 seeds each) runs in
+this project's setting: GM at twice WOGM's learning rate, 16 cells per update,
+exploring starts; the confounds (`sweeps/robot_cell_confounds.toml`, issue 20)
+change one of those at a time.  From the runs the sweep engine made,
+`write_report` writes into data/robot_cell/:
 
-- `summary.csv`: one row per run (group, setting, seed, headline figures,
-  spike ratio);
+- `summary.csv`: one row per run (group, setting, seed, figures, spike ratio);
 - `table.csv`: per setting, IQM and 95 % bootstrap CI of the figures;
 - `claims.csv`: each detailed comparison, ours − other with a 95 % CI;
-- `reproduction.csv`: the paper's claims, each with its verdict.
+- `reproduction.csv`: the paper's claims, each with its verdict;
 
-The study compares the methods in this project's setting: GM at twice WOGM's
-learning rate, 16 cells per update, exploring starts.  The settings of
-`sweeps/robot_cell_confounds.toml` (data/robot_cell_confounds) change one of
-those at a time (issue 20): every method at one learning rate, the mask on
-the gradient, AM-WGM's rule and α, M_ζ from 0, which successes start the
-schedule, the paper's single cell.  From both folders `write_confounds`
-writes, into data/robot_cell_confounds/, `summary.csv` and `table.csv` (as
-above), `confounds.csv` (each controlled comparison, a − b [95 % CI] per
-figure) and `reproduction.csv` (the paper's claims judged in our setting, in
-the paper's single cell and at equal learning rates, with the verdict once
-the learning rate is controlled).
+and `write_confounds` into data/robot_cell_confounds/ its `summary.csv` and
+`table.csv`, `confounds.csv` (each controlled comparison, a − b [95 % CI] per
+figure) and `reproduction.csv` (the claims judged in our setting, in the
+paper's single cell, at equal learning rates, and with the learning rate
+controlled).
 """
 
 from __future__ import annotations
@@ -63,27 +56,24 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
     starts) and the spike ratio at the schedule points from it (as the run's
     file stores them; `cell_records.compact_run` adds them to an older run)."""
     results, _ = load(root)
-    rows = []
-    for _, r in results.iterrows():
-        run = json.loads((root / "runs" / f"{r.key}.json").read_text())
-        config, stored = run["config"], run["summary"]
-        network = "x".join(map(str, config["body"]))
-        rows.append(
-            {
-                "key": r.key,
-                "group": "methods" if network == "10x10" else "network size",
-                "method": config["method"],
-                "lam": config["lam"],
-                "network": network,
-                "variant": variant(config),
-                "seed": config["seed"],
-                "seconds": r.seconds,
-                **{k: r[k] for k in results if k.startswith(("train_", "test_"))},
-                "first_empty_start_success": stored["first_empty_start_success"],
-                "spike_ratio": stored["spike_ratio"],
-            }
-        )
-    return pd.DataFrame(rows)
+    runs = [json.loads((root / "runs" / f"{k}.json").read_text()) for k in results.key]
+    config = pd.DataFrame([r["config"] for r in runs], index=results.index)
+    stored = pd.DataFrame([r["summary"] for r in runs], index=results.index)
+    network = config["body"].map(lambda body: "x".join(map(str, body)))
+    return pd.DataFrame(
+        {
+            "key": results.key,
+            "group": network.map({"10x10": "methods"}).fillna("network size"),
+            "method": config.method,
+            "lam": config.lam,
+            "network": network,
+            "variant": [variant(r["config"]) for r in runs],
+            "seed": config.seed,
+            "seconds": results.seconds,
+            **results.filter(regex="^(train|test)_"),
+            **stored[["first_empty_start_success", "spike_ratio"]],
+        }
+    )
 
 
 VARIANTS = (  # (config field, its name in a variant, the study's value, methods)
@@ -163,40 +153,24 @@ def report(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
 
 
 def compare(by: dict[str, pd.DataFrame], comparisons: list[tuple]) -> pd.DataFrame:
-    """Per (name, a, b, figure) of `comparisons`: setting a against b (names
+    """Per (claim, a, b, figure) of `comparisons`: setting a against b (names
     in `by`: setting -> runs), mean of a − mean of b with a 95 % bootstrap CI,
     P(a better than b) and the verdict on "a is better" (`HIGHER` says which
     way is better); a comparison without values on both sides is left out."""
     rows = []
-    for name, a, b, col in comparisons:
-        if a not in by or b not in by:
-            continue
-        x, y = (by[s][col].dropna().to_numpy(float) for s in (a, b))
+    for claim, a, b, col in comparisons:
+        x, y = (by[s][col].dropna().to_numpy(float) if s in by else [] for s in (a, b))
         if len(x) == 0 or len(y) == 0:
             continue
         lo, hi = difference_ci(x, y)
         sign = 1 if HIGHER[col] else -1
-        rows.append(
-            {
-                "claim": name,
-                "a": a,
-                "b": b,
-                "figure": col,
-                "difference": float(x.mean() - y.mean()),
-                "ci_low": lo,
-                "ci_high": hi,
-                "p_improvement": probability_of_improvement(sign * x, sign * y),
-                "verdict": verdict(lo, hi, better_is_higher=HIGHER[col])
-                if min(len(x), len(y)) >= 2
-                else "too few seeds",
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-def claims(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Each of the paper's `COMPARISONS` that the runs (by setting) can judge."""
-    return compare(by, COMPARISONS)
+        better = probability_of_improvement(sign * x, sign * y)
+        enough = min(len(x), len(y)) >= 2
+        judged = verdict(lo, hi, HIGHER[col]) if enough else "too few seeds"
+        difference = float(x.mean() - y.mean())
+        rows.append((claim, a, b, col, difference, lo, hi, better, judged))
+    columns = "claim a b figure difference ci_low ci_high p_improvement verdict"
+    return pd.DataFrame(rows, columns=columns.split())
 
 
 def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
@@ -244,7 +218,7 @@ def write_report(root: Path = DEFAULT_OUT, episodes: int = 5000) -> pd.DataFrame
     """(Re)write summary.csv, table.csv, claims.csv and reproduction.csv of
     the study in `root` from its finished runs; returns the summary."""
     summary, by = _summarise(root, episodes)
-    claim_table = claims(by)
+    claim_table = compare(by, COMPARISONS)
     write_table(root / "claims.csv", claim_table)
     write_table(root / "reproduction.csv", reproduction(claim_table))
     return summary
@@ -311,7 +285,7 @@ LR_CONTROLLED = ("every method at lr 1e-3", "every method at lr 2e-3")
 def _judged(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
     """The paper's claims judged from the runs `by` setting, by claim, with
     `cell`: "verdict (held/comparisons)"."""
-    t = reproduction(claims(by)).set_index("claim")
+    t = reproduction(compare(by, COMPARISONS)).set_index("claim")
     t["cell"] = (
         t.verdict + " (" + t.held.astype(str) + "/" + t.comparisons.astype(str) + ")"
     )
@@ -369,14 +343,12 @@ def write_confounds() -> pd.DataFrame:
     return summary
 
 
-def num(x: float) -> str:
-    """A figure as the README writes it: whole numbers from 10 up, else 3 digits."""
-    return f"{x:.0f}" if abs(x) >= 10 else f"{x:.3g}"
-
-
 def _difference(r: object) -> str:
-    """A comparison's row as the README writes it: difference [CI]."""
-    return f"{num(r.difference)} [{num(r.ci_low)}, {num(r.ci_high)}]"
+    """A comparison as the README writes it, difference [CI]: whole numbers
+    from 10 up, else 3 digits."""
+    figures = (r.difference, r.ci_low, r.ci_high)
+    d, lo, hi = (f"{v:.0f}" if abs(v) >= 10 else f"{v:.3g}" for v in figures)
+    return f"{d} [{lo}, {hi}]"
 
 
 def md_table(frame: pd.DataFrame) -> list[str]:
@@ -432,26 +404,15 @@ def confounds_markdown() -> str:
     rows = []
     for (q, a, b), g in pairs.groupby(["question", "a", "b"], sort=False):
         text = dict(zip(g.figure, g.text, strict=True))
-        rows.append(
-            [
-                q,
-                f"{a} ({seeds.get(a, 0)})",
-                f"{b} ({seeds.get(b, 0)})",
-                *(text.get(f, "") for f in CONFOUND_FIGURES),
-            ]
-        )
+        named = (f"{s} ({seeds.get(s, 0)})" for s in (a, b))
+        rows.append([q, *named, *(text.get(f, "") for f in CONFOUND_FIGURES)])
     table = pd.DataFrame(rows, columns=["question", "a", "b", *CONFOUND_FIGURES])
     return "\n".join([*lines, "", *md_table(table)]) + "\n"
 
 
-STUDIES = {  # name: (spec, report folder, write the report, the README's tables)
-    "robot-cell": (SPEC, DEFAULT_OUT, write_report, markdown),
-    "robot-cell-confounds": (
-        CONFOUNDS_SPEC,
-        CONFOUNDS_OUT,
-        write_confounds,
-        confounds_markdown,
-    ),
+STUDIES = {  # name: (spec, write the report, the README's tables)
+    "robot-cell": (SPEC, write_report, markdown),
+    "robot-cell-confounds": (CONFOUNDS_SPEC, write_confounds, confounds_markdown),
 }
 
 
@@ -461,23 +422,13 @@ def main(argv: list[str]) -> int:
     study's sweep spec, then rewrite its report tables; `--markdown` prints
     the README's tables."""
     name, *argv = argv
-    spec_path, out, write, tables = STUDIES[name]
+    spec_path, write, tables = STUDIES[name]
     parser = argparse.ArgumentParser(
         prog=f"python -m gmrl_lite study {name}", description=__doc__.split("\n\n")[0]
     )
-    parser.add_argument(
-        "--workers", type=int, default=None, help="local processes (default: all cores)"
-    )
-    parser.add_argument(
-        "--report-only",
-        action="store_true",
-        help="only rewrite the tables and the report from the finished runs",
-    )
-    parser.add_argument(
-        "--markdown",
-        action="store_true",
-        help="print the README's tables of the committed runs",
-    )
+    parser.add_argument("--workers", type=int, help="local processes (default: all)")
+    parser.add_argument("--report-only", action="store_true", help="only the tables")
+    parser.add_argument("--markdown", action="store_true", help="the README's tables")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     if args.markdown:
@@ -495,5 +446,5 @@ def main(argv: list[str]) -> int:
             spec, workers=args.workers, progress=not args.no_progress, command=command
         )
     write()
-    print(out / "reproduction.csv")
+    print(spec.out / "reproduction.csv")
     return 0
