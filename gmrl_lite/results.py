@@ -88,40 +88,40 @@ def select(results: pd.DataFrame, **where: Any) -> pd.DataFrame:
     return results
 
 
-def _scores(results: pd.DataFrame, metric: str) -> list[float]:
-    return pd.to_numeric(results[metric], errors="coerce").dropna().tolist()
-
-
-def table(
-    results: pd.DataFrame,
-    metrics: Sequence[str] = METRICS,
-    by: Sequence[str] = ("env_id", "method"),
-) -> pd.DataFrame:
-    """Per env and method: n, and per metric mean, std, IQM and its 95 %
-    bootstrap CI over seeds (6 significant digits)."""
+def table(results: pd.DataFrame) -> pd.DataFrame:
+    """Per env and method: n, and per metric (`METRICS`) mean, std, IQM and
+    its 95 % bootstrap CI over seeds (6 significant digits)."""
     rows = []
-    for values, part in results.groupby(list(by), sort=True):
-        entry: dict[str, Any] = {**dict(zip(by, values, strict=True)), "n": len(part)}
-        for m in metrics:
-            x = _scores(part, m) if m in part else []
-            if x:
-                std = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
-                figures = (np.mean(x), std, iqm(x), *bootstrap_ci(x))
-                for name, v in zip(
-                    ("mean", "std", "iqm", "ci_low", "ci_high"), figures, strict=True
-                ):
-                    entry[f"{m}_{name}"] = float(f"{v:.6g}") if np.isfinite(v) else None
+    for (env, method), part in results.groupby(["env_id", "method"], sort=True):
+        entry: dict[str, Any] = {"env_id": env, "method": method, "n": len(part)}
+        for m in METRICS:
+            x = pd.to_numeric(part[m], errors="coerce").dropna() if m in part else []
+            if not len(x):
+                continue
+            std = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+            figures = zip(
+                ("mean", "std", "iqm", "ci_low", "ci_high"),
+                (np.mean(x), std, iqm(x), *bootstrap_ci(x)),
+                strict=True,
+            )
+            for name, v in figures:
+                entry[f"{m}_{name}"] = float(f"{v:.6g}") if np.isfinite(v) else None
         rows.append(entry)
     return pd.DataFrame(rows)
 
 
-def _by_env(results: pd.DataFrame, metric: str) -> dict[str, dict[str, list[float]]]:
-    """{env: {method: scores}} (runs without a score left out)."""
-    out: dict[str, dict[str, list[float]]] = {}
-    for (env, method), part in results.groupby(["env_id", "method"], sort=True):
-        if scores := _scores(part, metric):
-            out.setdefault(env, {})[method] = scores
-    return out
+def _against_wogm(results: pd.DataFrame, metric: str) -> list[tuple]:
+    """(env, GM method, its scores, WOGM's scores) for each env (sorted) and
+    GM method where both have scores on `metric`."""
+    scored = results.assign(score=pd.to_numeric(results[metric], errors="coerce"))
+    scores = scored.dropna(subset="score").groupby(["env_id", "method"]).score
+    scores = scores.apply(list)
+    return [
+        (env, method, scores[env, method], scores[env, "wogm"])
+        for env in scores.index.unique("env_id")
+        for method in GM
+        if (env, method) in scores and (env, "wogm") in scores
+    ]
 
 
 def percent_change(
@@ -130,12 +130,10 @@ def percent_change(
     """{env: {GM method: % change of its mean over WOGM's mean}} (the
     paper's charts); an env whose WOGM mean is 0 or missing has none."""
     out: dict[str, dict[str, float]] = {}
-    for env, scores in _by_env(results, metric).items():
-        base = float(np.mean(scores.get("wogm", [0.0])))
-        for method in GM if base else ():
-            if method in scores:
-                change = 100 * (float(np.mean(scores[method])) - base) / abs(base)
-                out.setdefault(env, {})[method] = change
+    for env, method, x, wogm in _against_wogm(results, metric):
+        if base := float(np.mean(wogm)):
+            change = 100 * (float(np.mean(x)) - base) / abs(base)
+            out.setdefault(env, {})[method] = change
     return out
 
 
@@ -144,26 +142,14 @@ def verdicts(results: pd.DataFrame, metric: str = "max_avg_return") -> pd.DataFr
     bootstrap CI of the difference of means, and `stats.verdict` of it
     (fewer than 2 seeds on either side: inconclusive)."""
     rows = []
-    for env, scores in _by_env(results, metric).items():
-        base = scores.get("wogm")
-        for method in GM:
-            if not base or not (x := scores.get(method)):
-                continue
-            lo, hi = difference_ci(x, base)
-            n = min(len(x), len(base))
-            rows.append(
-                {
-                    "env_id": env,
-                    "method": method,
-                    "metric": metric,
-                    "n": n,
-                    "difference": float(np.mean(x) - np.mean(base)),
-                    "ci_low": lo,
-                    "ci_high": hi,
-                    "verdict": verdict(lo, hi) if n >= 2 else "inconclusive",
-                }
-            )
-    return pd.DataFrame(rows)
+    for env, method, x, wogm in _against_wogm(results, metric):
+        lo, hi = difference_ci(x, wogm)
+        n = min(len(x), len(wogm))
+        judged = verdict(lo, hi) if n >= 2 else "inconclusive"
+        difference = float(np.mean(x) - np.mean(wogm))
+        rows.append((env, method, metric, n, difference, lo, hi, judged))
+    columns = "env_id method metric n difference ci_low ci_high verdict"
+    return pd.DataFrame(rows, columns=columns.split())
 
 
 @dataclass
@@ -215,14 +201,12 @@ class Grid:
         """Per curve bin: the IQM of `y` over the point's seeds and its CI."""
         c = self.curves[self.curves.key.isin(set(self.runs(**where).key))]
         x = "episode_bin" if "episode_bin" in c else "global_step"
-        empty = pd.DataFrame({x: [], "iqm": [], "low": [], "high": []})
-        if not len(c) or y not in c:
-            return empty
-        a = c.pivot_table(index="key", columns=x, values=y).dropna(axis=1)
-        values = a.to_numpy(float)
-        if not values.size:
-            return empty
-        point, low, high = iqm_columns(values)
+        a = pd.DataFrame()
+        if len(c) and y in c:
+            a = c.pivot_table(index="key", columns=x, values=y).dropna(axis=1)
+        if not a.size:
+            return pd.DataFrame({x: [], "iqm": [], "low": [], "high": []})
+        point, low, high = iqm_columns(a.to_numpy(float))
         return pd.DataFrame({x: a.columns, "iqm": point, "low": low, "high": high})
 
     def table(
