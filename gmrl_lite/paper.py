@@ -53,79 +53,65 @@ HIGHER = {
 """The figures the robot-cell claims compare, and whether higher is better."""
 
 
-def _faster(a: str, b: str = "wogm") -> tuple[str, str, str, str]:
-    return (f"{a} converges faster than {b}", a, b, "converged")
+def _vs(says: str, a: str, b: str, figure: str) -> tuple[str, str, str, str]:
+    """A comparison (name, a, b, figure): `says` with a and b filled in."""
+    return (says.format(a=a, b=b), a, b, figure)
 
 
-def _more_reward(a: str, b: str = "wogm") -> tuple[str, str, str, str]:
-    return (f"{a} collects more test reward than {b}", a, b, "test_reward_scara")
-
-
-def _shorter_time(b: str) -> tuple[str, str, str, str]:
-    name = f"m-wgm has a shorter test task time than {b}"
-    return (name, "m-wgm", b, "test_task_time_median")
-
-
-def _spikes(a: str) -> tuple[str, str, str, str]:
-    name = (
-        f"{a} shows gradient spikes at mask recomputations (vs wogm at the same points)"
-    )
-    return (name, a, "wogm", "spike_ratio")
+_FASTER = [_vs("{a} converges faster than {b}", m, "wogm", "converged") for m in GM]
+_MORE = "{a} collects more test reward than {b}"
+_MORE_THAN_WOGM = [_vs(_MORE, m, "wogm", "test_reward_scara") for m in GM]
+_AM_MOST = [_vs(_MORE, "am-wgm", m, "test_reward_scara") for m in GM[:3]]
+_TIME = "{a} has a shorter test task time than {b}"
+_M_TIME = [
+    _vs(_TIME, "m-wgm", b, "test_task_time_median")
+    for b in ("wogm", "f-wgm", "u-wgm", "am-wgm")
+]
+_SPIKES = "{a} shows gradient spikes at mask recomputations (vs {b} at the same points)"
+_F_U_SPIKES = [_vs(_SPIKES, m, "wogm", "spike_ratio") for m in ("f-wgm", "u-wgm")]
 
 
 def _larger(name: str, small: str, big: str) -> list[tuple[str, str, str, str]]:
+    """The 2×10 network's setting `small` against the 3×20 one's `big`."""
+    says = {
+        "test_reward_scara": "collects less test reward",
+        "converged": "converges later",
+    }
     return [
-        (
-            f"{name} collects less test reward on 3×20 than on 2×10",
-            small,
-            big,
-            "test_reward_scara",
-        ),
-        (f"{name} converges later on 3×20 than on 2×10", small, big, "converged"),
+        _vs(f"{name} {s} on 3×20 than on 2×10", small, big, f) for f, s in says.items()
     ]
 
 
-def _big_beats_wogm(lam: float) -> tuple[str, str, str, str]:
-    a = f"m-wgm 20x20x20 λ={lam}"
-    name = f"with 3×20, {a} collects more test reward than wogm 3×20"
-    return (name, a, "wogm 20x20x20", "test_reward_scara")
-
+_LARGER_WOGM = _larger("wogm", "wogm", "wogm 20x20x20")
+_BIG = "with 3×20, {a} collects more test reward than wogm 3×20"
+_BIG_BEATS_WOGM = [
+    _vs(_BIG, f"m-wgm 20x20x20 λ={lam}", "wogm 20x20x20", "test_reward_scara")
+    for lam in (0.5, 0.75)
+]
 
 COMPARISONS = [
-    *[c for m in GM for c in (_faster(m), _more_reward(m))],
-    *[_more_reward("am-wgm", m) for m in GM[:3]],
-    *[_shorter_time(m) for m in ("wogm", "f-wgm", "u-wgm", "am-wgm")],
-    *[_spikes(m) for m in ("f-wgm", "u-wgm")],
-    *_larger("wogm", "wogm", "wogm 20x20x20"),
+    *[c for pair in zip(_FASTER, _MORE_THAN_WOGM, strict=True) for c in pair],
+    *_AM_MOST,
+    *_M_TIME,
+    *_F_U_SPIKES,
+    *_LARGER_WOGM,
     *_larger("m-wgm λ=0.5", "m-wgm", "m-wgm 20x20x20 λ=0.5"),
-    *[_big_beats_wogm(lam) for lam in (0.5, 0.75)],
+    *_BIG_BEATS_WOGM,
 ]
 """(name, a, b, figure): "setting a is better than b on figure", each
 comparison a robot-cell run's summary can judge, in claims.csv's order."""
 
-REPRODUCTION = (
-    ("GM methods converge faster than WOGM", [_faster(m)[0] for m in GM]),
-    (
-        "AM-WGM collects the most reward",
-        [_more_reward("am-wgm", m)[0] for m in ("wogm", *GM[:3])],
-    ),
-    ("WOGM collects the least reward", [_more_reward(m)[0] for m in GM]),
-    (
-        "M-WGM gives the best task time",
-        [_shorter_time(m)[0] for m in ("wogm", "f-wgm", "u-wgm", "am-wgm")],
-    ),
-    (
-        "F-/U-WGM show gradient spikes at mask updates",
-        [_spikes(m)[0] for m in ("f-wgm", "u-wgm")],
-    ),
-    (
-        "a larger network (3×20) hurts WOGM",
-        [c[0] for c in _larger("wogm", "wogm", "wogm 20x20x20")],
-    ),
-    (
-        "M-WGM beats WOGM on the larger network",
-        [_big_beats_wogm(lam)[0] for lam in (0.5, 0.75)],
-    ),
+REPRODUCTION = tuple(
+    (claim, [c[0] for c in parts])
+    for claim, parts in (
+        ("GM methods converge faster than WOGM", _FASTER),
+        ("AM-WGM collects the most reward", [_MORE_THAN_WOGM[-1], *_AM_MOST]),
+        ("WOGM collects the least reward", _MORE_THAN_WOGM),
+        ("M-WGM gives the best task time", _M_TIME),
+        ("F-/U-WGM show gradient spikes at mask updates", _F_U_SPIKES),
+        ("a larger network (3×20) hurts WOGM", _LARGER_WOGM),
+        ("M-WGM beats WOGM on the larger network", _BIG_BEATS_WOGM),
+    )
 )
 """The paper's robot-cell claims, each with the COMPARISONS that test it."""
 
