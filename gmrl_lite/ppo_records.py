@@ -28,6 +28,13 @@ if TYPE_CHECKING:
     from gmrl_lite.ppo import Agent, Config, Trainer
 
 
+def _greedy_step(agent: Agent, envs: gym.vector.VectorEnv, obs: np.ndarray) -> tuple:
+    """One step of every sub-env with the agent's greedy actions."""
+    with torch.no_grad():
+        action = agent.get_action_and_value(torch.from_numpy(obs), greedy=True)[0]
+    return envs.step(action.numpy())
+
+
 def evaluate(
     agent: Agent,
     cfg: Config,
@@ -43,9 +50,7 @@ def evaluate(
     obs, _ = envs.reset(seed=seed)
     total, running = np.zeros(episodes), np.ones(episodes, bool)
     while running.any():
-        with torch.no_grad():
-            action = agent.get_action_and_value(torch.from_numpy(obs), greedy=True)[0]
-        obs, r, te, tr, _ = envs.step(action.numpy())
+        obs, r, te, tr, _ = _greedy_step(agent, envs, obs)
         total += np.where(running, r, 0.0)
         running &= ~(te | tr)
     envs.close()
@@ -64,17 +69,12 @@ def save_run(trainer: Trainer, summary: dict[str, Any], out: str | Path) -> None
         config.write_rows(folder / "episodes.csv", episodes)
         stats = None
         if rms is not None:
-            stats = {
-                "mean": torch.from_numpy(rms.mean),
-                "var": torch.from_numpy(rms.var),
-                "count": float(rms.count),
-            }
+            mean, var = torch.from_numpy(rms.mean), torch.from_numpy(rms.var)
+            stats = {"mean": mean, "var": var, "count": float(rms.count)}
         model = {"model": trainer.agent.state_dict(), "obs_rms": stats}
         torch.save({**model, "config": dataclasses.asdict(cfg)}, folder / "model.pt")
-        provenance = config.provenance()
-        config.write_json(
-            folder / "summary.json", {**summary, "provenance": provenance}
-        )
+        summary = {**summary, "provenance": config.provenance()}
+        config.write_json(folder / "summary.json", summary)
 
 
 def load_agent(run_dir: str | Path) -> tuple[Agent, Config, RunningMeanStd | None]:
@@ -102,22 +102,19 @@ def render_episode(
     obs_rms: RunningMeanStd | None,
     max_steps: int = 300,
     seed: int = 0,
-    width: int = 320,
-    height: int = 240,
 ) -> list[np.ndarray]:
-    """RGB frames of one greedy episode, at most `max_steps` + 1 (MuJoCo
-    renders headless through MUJOCO_GL=egl, or osmesa where EGL is missing)."""
+    """RGB frames (320 × 240 for MuJoCo) of one greedy episode, at most
+    `max_steps` + 1 (MuJoCo renders headless through MUJOCO_GL=egl, or
+    osmesa where EGL is missing)."""
     from gmrl_lite import ppo
 
     mujoco = "mujoco" in str(gym.spec(cfg.env_id).entry_point)
-    size = {"width": width, "height": height} if mujoco else {}
+    size = {"width": 320, "height": 240} if mujoco else {}
     envs, _ = ppo.make_envs(cfg, 1, obs_rms, render_mode="rgb_array", **size)
     obs, _ = envs.reset(seed=seed)
     frames = [envs.render()[0]]
     for _ in range(max_steps):
-        with torch.no_grad():
-            action = agent.get_action_and_value(torch.from_numpy(obs), greedy=True)[0]
-        obs, _, terminated, truncated, _ = envs.step(action.numpy())
+        obs, _, terminated, truncated, _ = _greedy_step(agent, envs, obs)
         frames.append(envs.render()[0])
         if terminated[0] or truncated[0]:
             break
