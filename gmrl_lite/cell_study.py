@@ -178,8 +178,7 @@ def reproduction(claim_table: pd.DataFrame) -> pd.DataFrame:
     comparisons behind it (each ours − other [95 % CI]) and a verdict:
     reproduced (all hold), partly (some), not reproduced (none), or
     contradicted (none holds and some go the other way)."""
-    by = claim_table.set_index("claim") if len(claim_table) else pd.DataFrame()
-    rows = []
+    by, rows = claim_table.set_index("claim"), []
     for claim, parts in REPRODUCTION:
         found = [by.loc[p] for p in parts if p in by.index]
         verdicts = [f["verdict"] for f in found]
