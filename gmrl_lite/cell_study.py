@@ -54,7 +54,7 @@ def summary_frame(root: Path = DEFAULT_OUT) -> pd.DataFrame:
     λ, network, variant, seed, seconds, the train_* and test_* figures, the
     first successful episode that started empty (where F-/U-WGM's schedule
     starts) and the spike ratio at the schedule points from it (as the run's
-    file stores them; `cell_records.compact_run` adds them to an older run)."""
+    file stores them; `scripts/compact_cell_runs.py` adds them to an older run)."""
     results, _ = load(root)
     runs = [json.loads((root / "runs" / f"{k}.json").read_text()) for k in results.key]
     config = pd.DataFrame([r["config"] for r in runs], index=results.index)
