@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
 import math
 import os
@@ -43,14 +44,10 @@ HARD_GAMES = "MontezumaRevenge Pitfall Skiing Solaris"
 ATARI_ENVS = tuple(f"ALE/{g}-v5" for g in f"{ATARI_GAMES} {HARD_GAMES}".split())
 """The paper's ten Atari games: six random ones, then four hard-exploration ones."""
 COURSE_ENVS = ("CartPole-v1", *MUJOCO_ENVS, *ATARI_ENVS)
-GM_METHODS = ("wogm", "m-wgm", "am-wgm")
-"""The methods the paper runs with PPO (any of `gmrl_lite.METHODS` works)."""
 PRESETS = tomllib.loads(Path(__file__).with_name("ppo_presets.toml").read_text())
 """The published hyperparameter sets, per name (the data: ppo_presets.toml)."""
 AUTO_PRESETS: dict[str, str] = PRESETS.pop("auto")
 """preset="auto": the preset of an env whose entry point contains the key."""
-
-
 PRESET_NAMES = ["auto", "none", *PRESETS]
 CLIP_MODES = ["auto", "on", "off"]
 
@@ -224,9 +221,10 @@ def make_envs(
         envs = gym.make_vec(cfg.env_id, num_envs, "sync", vector_kwargs=reset, **kwargs)
     if envs.metadata.get("autoreset_mode") != AutoresetMode.NEXT_STEP:
         raise ValueError(f"{cfg.env_id}'s vector env must autoreset on the next step")
+    envs = wrappers.RecordEpisodeStatistics(envs)  # info["episode"]: return, length
     unbounded = lambda space: gym.spaces.Box(-np.inf, np.inf, space.shape)  # noqa: E731
     act = envs.single_action_space
-    if isinstance(act, gym.spaces.Box) and cfg.clip_actions:
+    if isinstance(act, gym.spaces.Box) and cfg.clip_actions:  # batched: not ClipAction
         clip = lambda a: np.clip(a, act.low, act.high)  # noqa: E731
         envs = wrappers.TransformAction(envs, clip, single_action_space=unbounded(act))
     space, scale = envs.single_observation_space, np.float32(cfg.obs_scale)
@@ -250,16 +248,13 @@ class MLP(nn.Sequential):
     gain √2, the head `head_gain`); one call runs them all."""
 
     def __init__(self, sizes: list[int], head_gain: float, ortho: bool) -> None:
-        pairs = zip(sizes, sizes[1:], strict=False)
-        super().__init__(
-            *[m for a, b in pairs for m in (nn.Linear(a, b), nn.Tanh())][:-1]
-        )
-        self.linears = list(self)[::2]
-        for m in self.linears if ortho else []:
-            nn.init.orthogonal_(
-                m.weight, head_gain if m is self.linears[-1] else 2**0.5
-            )
-            nn.init.zeros_(m.bias)
+        linears = [nn.Linear(a, b) for a, b in itertools.pairwise(sizes)]
+        super().__init__(*[m for lin in linears for m in (lin, nn.Tanh())][:-1])
+        self.linears = linears
+        for lin in linears if ortho else []:
+            gain = head_gain if lin is linears[-1] else 2**0.5
+            nn.init.orthogonal_(lin.weight, gain)
+            nn.init.zeros_(lin.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         for m in self.linears[:-1]:
@@ -315,9 +310,9 @@ def make_agent(cfg: Config, envs: VectorEnv) -> Agent:
         raise ValueError(f"{cfg.env_id}: PPO here needs Box or Discrete actions")
     act_dim = int(np.prod(space.shape)) if isinstance(space, box) else int(space.n)
     obs_dim = int(np.prod(envs.single_observation_space.shape))
-    sizes = {k: getattr(cfg, k) for k in ("hidden", "layers", "ortho_init")}
+    keys = ("hidden", "layers", "ortho_init", "log_std_init")
     return Agent(
-        obs_dim, act_dim, isinstance(space, box), **sizes, log_std_init=cfg.log_std_init
+        obs_dim, act_dim, isinstance(space, box), **{k: getattr(cfg, k) for k in keys}
     )
 
 
@@ -369,8 +364,8 @@ class Trainer:
         logps, values = torch.zeros((T, N)), torch.zeros((T, N))
         rew, term, done, valid = (np.zeros((T, N), np.float32) for _ in range(4))
         next_obs = torch.from_numpy(envs.reset(seed=cfg.seed)[0])
-        next_valid, ep_ret, ep_len = np.ones(N, bool), np.zeros(N), np.zeros(N, int)
-        ret, ret_rms, best, step = np.zeros(N), RMS(shape=()), -math.inf, 0
+        next_valid, ret, ret_rms = np.ones(N, bool), np.zeros(N), RMS(shape=())
+        best, step = -math.inf, 0
         start, next_eval = time.perf_counter(), cfg.eval_every
         mean = lambda x: float(np.mean(x)) if x else math.nan  # noqa: E731
         for iteration in range(1, cfg.num_iterations + 1):
@@ -386,16 +381,13 @@ class Trainer:
                     values[t] = agent.get_value(next_obs)
                     actions[t] = action = dist.sample()
                     logps[t] = dist.log_prob(action)
-                o, r, te, tr, _ = envs.step(action.numpy())
+                o, r, te, tr, info = envs.step(action.numpy())
                 d, r = te | tr, np.asarray(r, np.float64)
                 raw_reward += float(r[next_valid].sum())
-                ep_ret, ep_len = ep_ret + r, ep_len + next_valid
-                for i in np.flatnonzero(d & next_valid):
-                    finished.append(float(ep_ret[i]))
-                    self.episodes.append(
-                        (step + (t + 1) * N, finished[-1], int(ep_len[i]))
-                    )
-                ep_ret[d], ep_len[d] = 0.0, 0
+                ended, at = info.get("episode"), step + (t + 1) * N
+                for i in np.flatnonzero(d):  # RecordEpisodeStatistics' return, length
+                    finished.append(float(ended["r"][i]))
+                    self.episodes.append((at, finished[-1], int(ended["l"][i])))
                 r = np.sign(r) if cfg.sign_reward else r
                 if cfg.norm_reward:  # as SB3's VecNormalize, without the reset steps
                     ret = np.where(next_valid, ret * cfg.gamma + r, 0.0)
@@ -421,9 +413,8 @@ class Trainer:
             for _epoch in range(cfg.update_epochs):  # -- update
                 perm, kl_sum, kl_n = torch.randperm(len(idx)), torch.zeros(()), 0
                 minibatches = [x[perm].split(cfg.minibatch_size) for x in batch]
-                for b_obs, b_act, b_logp, b_val, b_adv, b_ret in zip(
-                    *minibatches, strict=True
-                ):
+                for minibatch in zip(*minibatches, strict=True):
+                    b_obs, b_act, b_logp, b_val, b_adv, b_ret = minibatch
                     dist, value = agent.get_dist(b_obs), agent.get_value(b_obs)
                     log_ratio = dist.log_prob(b_act) - b_logp
                     ratio = log_ratio.exp()
@@ -431,9 +422,8 @@ class Trainer:
                         b_adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8)
                     pg_loss = -b_adv * ratio
                     if cfg.clip_surrogate:
-                        pg_loss = torch.max(
-                            pg_loss, -b_adv * ratio.clamp(1 - clip, 1 + clip)
-                        )
+                        clipped = -b_adv * ratio.clamp(1 - clip, 1 + clip)
+                        pg_loss = torch.max(pg_loss, clipped)
                     v_loss = (value - b_ret).square()
                     if cfg.clip_vloss:
                         v_clipped = b_val + (value - b_val).clamp(-clip, clip)
@@ -481,15 +471,12 @@ class Trainer:
                 }
             )
             if cfg.method != "wogm":  # λ, the shares of M_ζ (by size), Σ|update|
-                m = opt.measurements()
+                m, row = opt.measurements(), self.metrics[-1]
+                row["lam"] = m["lam"]
                 size = sum(la["numel"] for la in m["layers"])
-                share = {
-                    k: sum(la[k] * la["numel"] for la in m["layers"]) / size
-                    for k in ("active_momentum", "mean_momentum")
-                }
-                self.metrics[-1].update(
-                    lam=m["lam"], **share, update_abs_sum=m["update_abs_sum"]
-                )
+                for k in ("active_momentum", "mean_momentum"):
+                    row[k] = sum(la[k] * la["numel"] for la in m["layers"]) / size
+                row["update_abs_sum"] = m["update_abs_sum"]
             if cfg.eval_every and step >= next_eval:
                 self.evaluate(step)
                 next_eval += cfg.eval_every * (1 + (step - next_eval) // cfg.eval_every)
@@ -518,9 +505,8 @@ class Trainer:
     def evaluate(self, step: int) -> dict[str, Any]:
         """Evaluate now, into `evals` (its time is kept out of steps per second)."""
         t0, cfg = time.perf_counter(), self.cfg
-        r = evaluate(
-            self.agent, cfg, self.obs_rms, cfg.eval_episodes, 10_000 + cfg.seed
-        )
+        seed = 10_000 + cfg.seed  # other episodes than training's
+        r = evaluate(self.agent, cfg, self.obs_rms, cfg.eval_episodes, seed)
         row = {"global_step": step, "eval_return": float(np.mean(r))}
         self.evals.append({**row, "eval_std": float(np.std(r)), "episodes": len(r)})
         self.eval_seconds += time.perf_counter() - t0
@@ -569,9 +555,8 @@ def main(argv: list[str] | None = None) -> int:
         cfg = make_config(**{k: v for k, v in vars(args).items() if k in fields})
     except ValueError as err:
         parser.error(str(err))
-    out = args.out or Path(
-        "runs", cfg.env_id.replace("/", "_"), f"{cfg.method}-s{cfg.seed}"
-    )
+    name = f"{cfg.method}-s{cfg.seed}"
+    out = args.out or Path("runs", cfg.env_id.replace("/", "_"), name)
     if (out / "summary.json").exists() and not args.force:
         parser.error(f"{out} holds a finished run; pass --force to overwrite it")
 
