@@ -348,9 +348,8 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.envs, self.obs_rms = make_envs(cfg, cfg.num_envs)
         self.agent = make_agent(cfg, self.envs)
-        self.optimizer = GMAdam(
-            list(self.agent.named_parameters()), **cfg.optimizer_kwargs()
-        )
+        params = list(self.agent.named_parameters())
+        self.optimizer = GMAdam(params, **cfg.optimizer_kwargs())
         self.metrics, self.evals = [], []  # dicts: a row per iteration, per evaluation
         self.episodes: list[tuple[int, float, int]] = []  # (step, return, length)
         self.last_rollout: dict[str, np.ndarray] = {}

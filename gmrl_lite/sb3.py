@@ -93,13 +93,8 @@ class GMCallback(BaseCallback):
         mean = self._reward / self._steps
         opt = self.gm
         opt.end_iteration(mean_reward=mean, steps=self._steps)
-        self.history.append(
-            (
-                opt.run_state()["eta"],
-                opt.run_state()["lam"],
-                mean,
-            )
-        )
+        state = opt.run_state()
+        self.history.append((state["eta"], state["lam"], mean))
         self._reward, self._steps = 0.0, 0
 
     def _on_rollout_start(self) -> None:
