@@ -82,20 +82,12 @@ class Config(config.GMConfig):
     """multiply raw observations by this (1/255 for Atari RAM bytes)"""
     norm_reward: bool = False
     """divide rewards by the running std of the discounted return, reset at every episode end, as SB3's VecNormalize (Gymnasium's NormalizeReward resets it at terminations only)"""
-    clip_reward: float = 10.0
-    """clip normalised rewards to [-clip_reward, clip_reward]"""
     sign_reward: bool = False
     """train on sign(reward), Atari's reward clipping (reported returns stay raw)"""
     clip_actions: bool = True
     """clip continuous actions to the action space (log-probabilities: the sample's)"""
     hidden: int = 64
     """units per hidden layer of the actor and of the critic"""
-    layers: int = 2
-    """hidden layers of the actor and of the critic (separate networks, tanh)"""
-    ortho_init: bool = True
-    """orthogonal init: gain sqrt(2) hidden, 0.01 policy head, 1 value head"""
-    log_std_init: float = 0.0
-    """initial log standard deviation of the Gaussian policy (continuous actions)"""
     learning_rate: float = 2.5e-4
     """Adam's learning rate (at the start, when annealed)"""
     anneal_lr: bool = True
@@ -122,8 +114,6 @@ class Config(config.GMConfig):
     """global gradient-norm clipping: auto (on for wogm, off for GM, as the paper), on, off"""
     max_grad_norm: float = 0.5
     """global gradient-norm threshold when global clipping is on"""
-    target_kl: float | None = None
-    """stop an update's epochs once their approximate KL exceeds this (None: never)"""
     adam_eps: float = 1e-5
     """Adam's epsilon (CleanRL's and SB3's 1e-5)"""
     frameskip: int = 1
@@ -142,13 +132,12 @@ class Config(config.GMConfig):
             self,
             {
                 "an integer >= 1": "total_timesteps num_envs num_steps update_epochs"
-                " minibatch_size hidden layers eval_episodes frameskip",
+                " minibatch_size hidden eval_episodes frameskip",
                 "an integer >= 0": "eval_every eta_start seed",
                 "a finite number > 0": "learning_rate clip_coef max_grad_norm clip_obs"
-                " clip_reward obs_scale adam_eps",
+                " obs_scale adam_eps",
                 "a number in [0, 1]": "gamma gae_lambda repeat_action_probability",
                 "a finite number >= 0": "ent_coef vf_coef",
-                "a number > 0 or None": "target_kl",
                 "an integer >= 1 or None": "max_episode_steps",
             },
             preset=(self.preset in PRESET_NAMES, f"one of {PRESET_NAMES}"),
@@ -247,11 +236,11 @@ class MLP(nn.Sequential):
     """Linear layers with tanh between, all made, then initialised (orthogonal:
     gain √2, the head `head_gain`); one call runs them all."""
 
-    def __init__(self, sizes: list[int], head_gain: float, ortho: bool) -> None:
+    def __init__(self, sizes: list[int], head_gain: float) -> None:
         linears = [nn.Linear(a, b) for a, b in itertools.pairwise(sizes)]
         super().__init__(*[m for lin in linears for m in (lin, nn.Tanh())][:-1])
         self.linears = linears
-        for lin in linears if ortho else []:
+        for lin in linears:
             gain = head_gain if lin is linears[-1] else 2**0.5
             nn.init.orthogonal_(lin.weight, gain)
             nn.init.zeros_(lin.bias)
@@ -263,7 +252,9 @@ class MLP(nn.Sequential):
 
 
 class Agent(nn.Module):
-    """Separate actor and critic MLPs; a Categorical or diagonal Gaussian policy."""
+    """Separate actor and critic MLPs of two tanh layers of `hidden` units (as
+    CleanRL's: orthogonal init, gain √2, policy head 0.01, value head 1); a
+    Categorical or diagonal Gaussian policy (log σ starts at `log_std_init`)."""
 
     def __init__(
         self,
@@ -271,14 +262,12 @@ class Agent(nn.Module):
         act_dim: int,
         continuous: bool,
         hidden: int = 64,
-        layers: int = 2,
-        ortho_init: bool = True,
         log_std_init: float = 0.0,
     ) -> None:
         super().__init__()
-        self.continuous, body = continuous, [obs_dim] + [hidden] * layers
-        self.critic = MLP([*body, 1], 1.0, ortho_init)
-        self.actor = MLP([*body, act_dim], 0.01, ortho_init)
+        self.continuous, body = continuous, [obs_dim, hidden, hidden]
+        self.critic = MLP([*body, 1], 1.0)
+        self.actor = MLP([*body, act_dim], 0.01)
         if continuous:
             self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
 
@@ -310,10 +299,7 @@ def make_agent(cfg: Config, envs: VectorEnv) -> Agent:
         raise ValueError(f"{cfg.env_id}: PPO here needs Box or Discrete actions")
     act_dim = int(np.prod(space.shape)) if isinstance(space, box) else int(space.n)
     obs_dim = int(np.prod(envs.single_observation_space.shape))
-    keys = ("hidden", "layers", "ortho_init", "log_std_init")
-    return Agent(
-        obs_dim, act_dim, isinstance(space, box), **{k: getattr(cfg, k) for k in keys}
-    )
+    return Agent(obs_dim, act_dim, isinstance(space, box), cfg.hidden)
 
 
 def compute_gae(
@@ -394,7 +380,7 @@ class Trainer:
                         ret_rms.update(ret[next_valid])
                     ret[d] = 0.0
                     r = r / np.sqrt(ret_rms.var + 1e-8)
-                    r = np.clip(r, -cfg.clip_reward, cfg.clip_reward)
+                    r = np.clip(r, -10.0, 10.0)  # SB3's clip_reward
                 rew[t], term[t], done[t], next_valid = r, te, d, ~d
                 next_obs = torch.from_numpy(o)
             step += T * N
@@ -439,9 +425,7 @@ class Trainer:
                         kl_sum += ((ratio - 1) - log_ratio).mean()
                         clipfracs += ((ratio - 1).abs() > clip).float().mean()
                     kl_n, updates = kl_n + 1, updates + 1
-                kl = float(kl_sum) / max(kl_n, 1)  # one sync per epoch
-                if cfg.target_kl is not None and kl > cfg.target_kl:
-                    break
+            kl = float(kl_sum) / max(kl_n, 1)  # the last epoch's
             n = max(len(idx), 1)
             opt.end_iteration(mean_reward=raw_reward / n, steps=n)
             window = [e[1] for e in self.episodes[-100:]]  # -- logging: the paper's

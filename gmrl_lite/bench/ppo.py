@@ -37,9 +37,8 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
     def schedule(value: float, on: bool) -> Any:
         return (lambda progress: progress * value) if on else value
 
-    net = [cfg.hidden] * cfg.layers
+    net = [cfg.hidden, cfg.hidden]  # our Agent: two hidden layers, orthogonal init
     policy = dict(net_arch=dict(pi=net, vf=net), activation_fn=nn.Tanh)
-    policy.update(ortho_init=cfg.ortho_init, log_std_init=cfg.log_std_init)
     return dict(
         n_steps=cfg.num_steps,
         batch_size=cfg.minibatch_size,
@@ -53,7 +52,6 @@ def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
         vf_coef=cfg.vf_coef,
         max_grad_norm=cfg.max_grad_norm,
         normalize_advantage=cfg.norm_adv,
-        target_kl=cfg.target_kl,
         policy_kwargs=policy,
     )
 
@@ -68,7 +66,7 @@ def run_sb3(cfg: ppo.Config, episodes: int = 10) -> tuple[float, float]:
 
     env = make_vec_env(cfg.env_id, n_envs=cfg.num_envs, seed=cfg.seed)
     if cfg.norm_obs or cfg.norm_reward:  # the same names in SB3 and our Config
-        keys = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma")
+        keys = ("norm_obs", "norm_reward", "clip_obs", "gamma")  # clip_reward: 10
         env = VecNormalize(env, **{k: getattr(cfg, k) for k in keys})
     model = PPO("MlpPolicy", env, seed=cfg.seed, device="cpu", **sb3_kwargs(cfg))
     model.set_logger(Logger(None, []))  # no output: SB3 would make a /tmp folder
