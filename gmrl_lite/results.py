@@ -45,7 +45,7 @@ from gmrl_lite.plots import (
     panel_grid,
     plot_band,
 )
-from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm, iqm_columns, verdict
+from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm, iqm_band, verdict
 from gmrl_lite.sweep import load
 
 SWEEPS = Path(__file__).resolve().parents[1] / "data" / "sweeps"
@@ -201,13 +201,10 @@ class Grid:
         """Per curve bin: the IQM of `y` over the point's seeds and its CI."""
         c = self.curves[self.curves.key.isin(set(self.runs(**where).key))]
         x = "episode_bin" if "episode_bin" in c else "global_step"
-        a = pd.DataFrame()
-        if len(c) and y in c:
-            a = c.pivot_table(index="key", columns=x, values=y).dropna(axis=1)
-        if not a.size:
+        if not len(c) or y not in c:
             return pd.DataFrame({x: [], "iqm": [], "low": [], "high": []})
-        point, low, high = iqm_columns(a.to_numpy(float))
-        return pd.DataFrame({x: a.columns, "iqm": point, "low": low, "high": high})
+        band = iqm_band(c.assign(all=0), x, y, by="all", unit="key")
+        return band[[x, "iqm", "low", "high"]]
 
     def table(
         self, metric: str, x: str, y: str, fill: float | None = None, **where: Any

@@ -118,17 +118,31 @@ def iqm_band(
     bin: float | None = None,
 ) -> pd.DataFrame:
     """Per (by, x): the mean of `y` within each unit, then the IQM over the
-    units and its 95 % bootstrap CI; `n` counts the units.  With `bin`, x is
-    first replaced by the right edge of its bin.  NaN y are left out."""
+    units and its 95 % bootstrap CI (`iqm_columns`: the units resampled
+    jointly across x when every unit has every x, else per x); `n` counts
+    the units.  With `bin`, x is first replaced by the right edge of its
+    bin.  NaN y are left out."""
     d = df[[by, x, unit, y]].dropna(subset=[y])
     if bin is not None:
         d = d.assign(**{x: bin_edges(d[x], bin)})
     per_unit = d.groupby([by, x, unit], sort=True, observed=True)[y].mean()
-    rows = []
-    for (b, at), values in per_unit.groupby(level=[0, 1], sort=True, observed=True):
-        v = values.to_numpy(float)
-        rows.append((b, at, iqm(v), *bootstrap_ci(v), len(v)))
-    return pd.DataFrame(rows, columns=[by, x, "iqm", "low", "high", "n"])
+    parts = []
+    for b, values in per_unit.groupby(level=0, sort=True, observed=True):
+        wide = values.droplevel(0).unstack(0)  # units × x
+        v = wide.to_numpy(float)
+        has = ~np.isnan(v)
+        if has.all():
+            point, low, high = iqm_columns(v)
+        else:  # units missing at some x: each x over the units it has
+            cols = [
+                iqm_columns(col[ok, None]) for col, ok in zip(v.T, has.T, strict=True)
+            ]
+            point, low, high = (np.array([c[i][0] for c in cols]) for i in range(3))
+        band = {x: wide.columns, "iqm": point, "low": low, "high": high}
+        parts.append(pd.DataFrame({by: b, **band, "n": has.sum(0)}))
+    if not parts:
+        return pd.DataFrame(columns=[by, x, "iqm", "low", "high", "n"])
+    return pd.concat(parts, ignore_index=True)
 
 
 # -- the multi-task metrics of Agarwal et al. 2021 (rliable's definitions) ----
