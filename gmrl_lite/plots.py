@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import textwrap
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -95,6 +96,7 @@ LABELS = {
     "entropy": "policy entropy",
     "grad_norm": "gradient norm",
     "sps": "steps per second",
+    "iqm": "IQM",
 }
 """Column → what a figure or table calls it: the one mapping of the course."""
 
@@ -105,8 +107,6 @@ def label(column: object) -> str:
 
 
 _METHOD_IDS = re.compile(r"(?<![\w-])(am-wgm|m-wgm|f-wgm|u-wgm|wogm)(?![\w-])")
-
-
 _BODIES = re.compile(r"(?<![\w×])(\d+)(?:x\1)+(?![\w×])")
 
 
@@ -137,9 +137,21 @@ def panel_grid(
 
 
 def no_data(ax: Axes, text: str = "no data") -> None:
-    """Say on `ax` that there is nothing to draw (instead of an empty frame)."""
-    where = {"ha": "center", "va": "center", "transform": ax.transAxes}
-    ax.text(0.5, 0.5, text, **where, color="0.35", fontsize=10, wrap=True)
+    """Say on `ax` that there is nothing to draw (instead of an empty frame),
+    in lines short enough to stay inside the panel."""
+    wrap = max(10, int(8.4 * ax.get_position().width * ax.figure.get_figwidth()))
+    kw = {"ha": "center", "va": "center", "color": "0.35", "fontsize": 10}  # 12 ch/in
+    ax.text(0.5, 0.5, textwrap.fill(text, wrap), transform=ax.transAxes, **kw)
+
+
+def min_span(ax: Axes, span: float) -> float:
+    """Widen `ax`'s y range to at least `span` about its lines (a value that
+    barely moves reads flat); returns how far the lines move."""
+    ys = np.concatenate([np.asarray(li.get_ydata(), float) for li in ax.lines])
+    low, high = np.nanmin(ys), np.nanmax(ys)
+    if high - low < span:
+        ax.set_ylim((low + high - span) / 2, (low + high + span) / 2)
+    return float(high - low)
 
 
 def dress(
@@ -267,8 +279,12 @@ def plot_mask(ax: Axes, mask: object, *, title: str | None = None) -> None:
             if binary
             else f"$M_\\zeta$: mean {a.mean():.2f}"
         )
-    style = {"cmap": MASK_CMAP, "label": None} if binary else {"cmap": "Greys"}
-    heatmap(ax, a, title=title or "M: no weights", norm=colors.Normalize(0, 1), **style)
+    style = {"cmap": MASK_CMAP} if binary else {"cmap": "Greys"}
+    bar = heatmap(
+        ax, a, title=title or "M: no weights", norm=colors.Normalize(0, 1), **style
+    )
+    if binary and bar is not None:  # the key: two colours, two ticks
+        bar.set_ticks([0.25, 0.75], labels=["0 masked", "1 active"])
 
 
 def plot_mask_anatomy(
@@ -306,12 +322,13 @@ def plot_mask_anatomy(
     bar = heatmap(
         axes[1],
         margin,
-        title=f"D − λμ\n(λ = {lam:g}, μ = {mu:.3g})",
+        title=f"D − λμ (λ = {lam:g}, μ = {mu:.3g})\nred ≥ 0 kept, blue < 0 masked",
         cmap="RdBu_r",
         norm=colors.SymLogNorm(linthresh=max(mu / 10, 1e-12), vmin=-scale, vmax=scale),
-        label="≥ 0 kept, < 0 masked",
     )
     bar.set_ticks([-scale, 0, scale], labels=[f"{-scale:.2g}", "0", f"{scale:.2g}"])
+    for ax in axes[1:]:
+        ax.set_ylabel("")  # the rows are the same neurons as in the first panel
     plot_mask(axes[2], M, title=f"M = H(D − λμ)\n{_array(M).mean():.0%} active")
     if momentum is not None:
         plot_mask(
@@ -371,10 +388,7 @@ def plot_curves(
         for key in [] if unit or not len(df) else names if hue else [None]:
             part = (df[df[hue] == key] if hue else df).dropna(subset=[y])
             v = part[y].rolling(smooth, min_periods=1).mean() if smooth > 1 else part[y]
-            kw = {
-                "color": METHOD_COLORS.get(key),
-                "marker": "o" if len(v) == 1 else None,
-            }
+            kw = dict(color=METHOD_COLORS.get(key), marker="o" if len(v) == 1 else None)
             if len(part):
                 ax.plot(part[x], v, label=None if key is None else label(key), **kw)
         if y in logy and ax.lines:
@@ -528,6 +542,8 @@ def plot_live_runs(
             ax.set_yscale("log")
         if panel == "success":
             ax.set_ylim(-0.02, 1.02)
+        if panel == "lam" and ax.lines:
+            min_span(ax, 0.1)
     return finish(fig, axes, title)
 
 
@@ -550,24 +566,20 @@ def plot_percent_change(
     data").  Axes sharing y across panels keep the envs in line."""
     envs = list(changes if envs is None else envs)
     if not envs:
-        no_data(ax)
-        ax.set_title(title, fontsize=10)
-        return ax
+        return dress(ax, title)
     values = [[changes.get(e, {}).get(m, np.nan) for e in envs] for m in methods]
     values = np.array(values, dtype=float)
     height = 0.8 / len(methods)
     at_end = {"textcoords": "offset points", "va": "center", "fontsize": SMALL}
+    at_end |= {"ha": "right", "xytext": (-3, 0)}  # a negative bar's; a positive's below
     for k, method in enumerate(methods):
         at = np.arange(len(envs)) - 0.4 + height * (k + 0.5)
         ax.barh(at, values[k], height, color=METHOD_COLORS.get(method), label=method)
         for where, v in zip(at, values[k], strict=True):
             if np.isfinite(v):
                 text = f"{v:+.1f} %" if abs(v) >= 1 else f"{v:+.2f} %"
-                side = {
-                    "ha": "left" if v >= 0 else "right",
-                    "xytext": (3 if v >= 0 else -3, 0),
-                }
-                ax.annotate(text, (v, where), **side, **at_end)
+                side = {"ha": "left", "xytext": (3, 0)} if v >= 0 else {}
+                ax.annotate(text, (v, where), **(at_end | side))
     found = values[np.isfinite(values)]
     low, high = min([0.0, *found]), max([0.0, *found])
     span = max(high - low, 1.0)  # 0.8 span: room for the values at the bars' ends

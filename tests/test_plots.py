@@ -34,8 +34,10 @@ def _close_figures():
 
 
 def texts(fig: Figure) -> list[str]:
-    """Every text a figure holds (titles, labels, notes, legends)."""
-    return [t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_text()]
+    """Every text a figure holds (titles, labels, notes, legends); a note
+    wrapped to its panel's width reads as one line."""
+    found = fig.findobj(matplotlib.text.Text)
+    return [" ".join(t.get_text().split("\n")) for t in found if t.get_text()]
 
 
 def says_no_data(fig: Figure) -> bool:
@@ -546,3 +548,52 @@ def test_a_one_letter_axis_reads_upright_and_ticks_carry_no_offset():
     plots.dress(ax, "entropy")
     fig.canvas.draw()
     assert ax.yaxis.get_offset_text().get_text() == ""  # no "+2.079"
+
+
+# -- the screenshot review (#21 items 4 and 6) ------------------------------------
+
+
+def test_a_long_no_data_note_stays_inside_its_panel():
+    fig, axes = plots.panel_grid(3)
+    long = "no data: training return (moving average of 100 episodes)"
+    plots.no_data(axes[0], long)
+    fig.canvas.draw()
+    (note,) = axes[0].texts
+    box, panel = note.get_window_extent(), axes[0].get_window_extent()
+    assert panel.x0 <= box.x0 and box.x1 <= panel.x1  # was wider than the panel
+    assert " ".join(note.get_text().split("\n")) == long  # every word, wrapped
+    readable(fig)
+
+
+def test_mask_anatomy_has_a_key_for_M_and_no_label_over_the_next_panel():
+    rng = np.random.default_rng(0)
+    d = rng.lognormal(size=(10, 10))
+    fig = readable(plots.plot_mask_anatomy(d, d.mean(), d >= d.mean(), 1.0))
+    bars = fig.axes[3:]  # the colour bars, after the three panels
+    assert len(bars) == 3  # D, D − λμ and M each have a key
+    assert [t.get_text() for t in bars[2].get_yticklabels()] == ["0 masked", "1 active"]
+    assert bars[1].get_ylabel() == ""  # its meaning is in the panel's title
+    assert "kept" in fig.axes[1].get_title() and "masked" in fig.axes[1].get_title()
+
+
+def test_min_span_keeps_a_value_that_barely_moves_flat():
+    fig, ax = plt.subplots()
+    ax.plot([0, 1, 2], [0.5, 0.5, 0.499])
+    assert plots.min_span(ax, 0.1) == pytest.approx(0.001)
+    low, high = ax.get_ylim()
+    assert high - low == pytest.approx(0.1) and low < 0.499 < 0.5 < high
+    ax.plot([0, 1], [0.0, 1.0])  # moves more than the span: left alone
+    before = ax.get_ylim()
+    assert plots.min_span(ax, 0.1) == pytest.approx(1.0) and ax.get_ylim() == before
+
+
+def test_plot_points_says_how_far_lambda_moves(toy_grid):
+    curves = pd.DataFrame(
+        {"key": ["k0"] * 3, "episode_bin": [50, 100, 150], "lam": [0.5, 0.5, 0.499]}
+    )
+    toy_grid.curves = curves
+    fig = readable(results.plot_points(toy_grid, [dict(method="wogm")], ("lam",)))
+    (ax,) = fig.axes
+    assert ax.get_title() == "λ (its IQM moves by 0.001 at most)"
+    low, high = ax.get_ylim()
+    assert high - low >= 0.1 - 1e-12  # not 0.499–0.500 across the whole panel
