@@ -32,8 +32,10 @@ from gmrl_lite.plots import (
     METHOD_COLORS,
     SMALL,
     WIDTH,
+    dress,
     label,
     legend_below,
+    method_names,
     no_data,
     panel_grid,
     plot_band,
@@ -121,10 +123,7 @@ def _plot(
     """The IQM bands of the settings in `order` (`plots.plot_band`, styled
     by `_style`); "no data" when `band` is empty."""
     plot_band(ax, band, x=x, label_order=order, style=_style)
-    if not ax.lines:
-        no_data(ax)
-    ax.grid(alpha=0.3)
-    return ax
+    return dress(ax, ax.get_title())  # the grid; "no data" when nothing was drawn
 
 
 def _bars(
@@ -144,7 +143,7 @@ def _bars(
         v = seeds.loc[seeds.setting == name, y]
         ax.scatter(i + np.linspace(-0.2, 0.2, len(v)), v, s=12, c="k", zorder=3)
         n, total = len(v), runs.get(name, 0)
-        short = name.replace(" 20x20x20", "\n3×20").replace(" λ", "\nλ")
+        short = method_names(name).replace(" 3×20", "\n3×20").replace(" λ", "\nλ")
         ticks.append(short + ("" if n == total else f"\nn={n}/{total}"))
     ax.set_xticks(range(len(order)), ticks, fontsize=SMALL)
     ax.grid(alpha=0.3, axis="y")
@@ -193,9 +192,8 @@ def _curve_and_bars(
     what = label("task_time" if y == "steps" else y)  # steps of successful episodes
     bx.set(title=f"mean per seed, {tests} test episodes", ylabel=what)
     ax.set_ylabel(what)
-    line = {"work_pieces": (40, "target 20 + 20"), "steps": (study.optimum, "optimum")}
-    for a in (ax, bx) if y in line else ():
-        a.axhline(line[y][0], c="k", ls=":", label=f"{line[y][1]} ({line[y][0]})")
+    for a in (ax, bx) if y == "steps" else ():
+        a.axhline(study.optimum, c="k", ls=":", label=f"optimum ({study.optimum})")
     return _finish(fig, title, [curve, bars], note)
 
 
@@ -248,9 +246,9 @@ def fig_rewards_by_network(study: Study) -> Figure:
 
 
 def fig_outputs_by_network(study: Study) -> Figure:
-    """Paper Fig. "Output by different NN sizes": work pieces per test episode."""
-    title = "Work pieces per test episode by network size (2×10 vs 3×20)"
-    return _curve_and_bars(study, NETWORK_SETTINGS, "work_pieces", title)
+    """Paper Fig. "Output by different NN sizes", told by the seeds (`_outcomes`)."""
+    title = "Whole orders delivered, by network size (2×10 vs 3×20)"
+    return _outcomes(study, NETWORK_SETTINGS, title)
 
 
 def fig_active_gradients_by_network(study: Study) -> Figure:
@@ -288,21 +286,57 @@ def fig_convergence(study: Study) -> Figure:
     win = tr.success.astype(float).groupby(tr.key).rolling(100, min_periods=100).mean()
     tr = tr.assign(rate=win.reset_index(level=0, drop=True))
     curve = iqm_band(tr[tr.episode % (BIN // 2) == 0], "episode", "rate")
-    s = study.summary[study.summary.setting.isin(METHODS)]
-    limit = int(s.train_episodes.max())
-    s = s.assign(converged=s.train_converged_episode.fillna(limit + 1))
     fig, (ax, bx) = panel_grid(2, height=4.2, width_ratios=(3, 2))
     _plot(ax, curve, METHODS)
     ax.axhline(CONVERGED, c="k", ls=":", label=f"converged ({CONVERGED:g})")
-    bars = _bars(bx, study, s, "converged", METHODS)
-    never = s[s.train_converged_episode.isna()]
-    at = [METHODS.index(m) for m in never.setting]
-    label = f"never converged: {len(never)} runs (counted as {limit + 1})"
-    bx.scatter(at, never.converged, marker="x", s=50, c="red", zorder=4, label=label)
     ax.set(title="over the last 100 training episodes", xlabel="training episode")
     ax.set_ylabel("success rate")
-    bx.set(title="episode of convergence per seed", ylabel="training episode")
-    return _finish(fig, "Convergence speed (2×10)", [curve, bars])
+    return _finish(fig, "Convergence speed (2×10)", [curve, _converged(bx, study)])
+
+
+def _converged(ax: Axes, study: Study, order: Sequence[str] = METHODS) -> pd.DataFrame:
+    """The episode each seed converged at (`_bars`); a seed that never
+    converged is a red x, counted as episodes + 1 (as table.csv)."""
+    s = study.summary[study.summary.setting.isin(order)]
+    limit = int(s.train_episodes.max())
+    s = s.assign(converged=s.train_converged_episode.fillna(limit + 1))
+    bars = _bars(ax, study, s, "converged", order)
+    never = s[s.train_converged_episode.isna()]
+    at = [list(order).index(m) for m in never.setting]
+    label = f"never converged: {len(never)} runs (counted as {limit + 1})"
+    ax.scatter(at, never.converged, marker="x", s=50, c="red", zorder=4, label=label)
+    ax.set(title="episode of convergence per seed", ylabel="training episode")
+    return bars
+
+
+OUTCOMES = {"≥ 95 %": "0.3", "5–95 %": "0.6", "< 5 % (one piece type)": "0.85"}
+"""A seed's share of test episodes delivering the whole order (20 + 20 pieces)."""
+
+
+def _outcomes(study: Study, order: Sequence[str], title: str) -> Figure:
+    """Work pieces, told by the seeds (their IQM sits at the ceiling of 40):
+    left, each setting's seeds by their share of test episodes that deliver
+    all 40 pieces (< 5 %: stuck at one piece type, ~20); right, the episode
+    each seed converged at."""
+    test = study.episodes[study.episodes.phase == "test"]
+    share = test[test.setting.isin(order)].groupby(["setting", "key"]).success.mean()
+    bins = pd.cut(share, [0, 0.05, 0.95, 2], right=False, labels=list(OUTCOMES)[::-1])
+    counts = pd.crosstab(share.index.get_level_values(0), bins)
+    counts = counts.reindex(index=order, columns=list(OUTCOMES), fill_value=0)
+    fig, (ax, bx) = panel_grid(2, height=4.2)
+    for k, (name, color) in enumerate(OUTCOMES.items()):
+        at = np.arange(len(order)) + 0.27 * (k - 1)
+        bar = ax.barh(at, counts[name], 0.27, color=color, label=name)
+        ax.bar_label(bar, padding=2, fontsize=SMALL)
+    short = [method_names(n).replace(" λ", "\nλ") for n in order]
+    ax.set_yticks(range(len(order)), short, fontsize=SMALL)
+    top = 1.12 * max(1, counts.to_numpy().max())
+    ax.set(xlabel="seeds", xlim=(0, top), ylim=(len(order) - 0.5, -0.5))
+    ax.set_title("seeds by share of test episodes\nthat deliver all 40 pieces")
+    if not len(share):
+        no_data(ax)
+    bars = _converged(bx, study, order)
+    return _finish(fig, title, [bars], "test episodes start empty")
 
 
 def fig_task_time(study: Study) -> Figure:
@@ -314,9 +348,9 @@ def fig_task_time(study: Study) -> Figure:
 
 
 def fig_work_pieces(study: Study) -> Figure:
-    """Paper Fig. "Work-pieces completed in each episode" (test, 2×10)."""
-    title = "Work pieces completed per test episode (2×10)"
-    return _curve_and_bars(study, METHODS, "work_pieces", title)
+    """Paper Fig. "Work-pieces completed in each episode", told by the seeds
+    (`_outcomes`): the IQM is 40 for every method."""
+    return _outcomes(study, METHODS, "Whole orders delivered per method (2×10)")
 
 
 def fig_spikes(

@@ -39,6 +39,10 @@ EXPECTED = {
     "work_pieces": METHODS,
 }
 
+OUTCOME_FIGURES = {"outputs_by_network", "work_pieces"}
+"""Work pieces sit at the ceiling (40) for every setting: these figures
+count the seeds that deliver the whole order instead (figures._outcomes)."""
+
 
 @pytest.fixture(scope="module")
 def study():
@@ -147,11 +151,16 @@ def test_each_paper_figure_draws_every_setting(study, name):
         axes = fig.get_axes()
         assert len(axes) >= 2 and all(ax.get_title() for ax in axes)
         assert all(ax.get_xlabel() or ax.get_xticklabels() for ax in axes)
-        assert all(ax.get_ylabel() for ax in axes)
         (legend,) = fig.legends  # one legend, under the panels
         labels = {t.get_text() for t in legend.get_texts()}
-        assert {method_names(s) for s in EXPECTED[name]} <= labels  # as the paper
         assert layout_problems(fig) == []  # readable at JupyterLab's width
+        if name in OUTCOME_FIGURES:  # the settings on the ticks, seeds in bars
+            ticks = [t.get_text().replace("\n", " ") for t in axes[0].get_yticklabels()]
+            assert ticks == [method_names(s) for s in EXPECTED[name]]
+            assert set(figures.OUTCOMES) <= labels and axes[1].get_ylabel()
+            return
+        assert all(ax.get_ylabel() for ax in axes)
+        assert {method_names(s) for s in EXPECTED[name]} <= labels  # as the paper
         lines = {line.get_label() for ax in axes for line in ax.get_lines()}
         assert set(EXPECTED[name]) <= lines
     finally:
@@ -186,4 +195,23 @@ def test_task_time_is_drawn_against_the_optimum(study):
     # seeds without a successful test episode are counted, not hidden
     ticks = [t.get_text() for t in fig.get_axes()[1].get_xticklabels()]
     assert any("n=" in t for t in ticks)
+    plt.close(fig)
+
+
+@pytest.mark.parametrize("name", sorted(OUTCOME_FIGURES))
+def test_outcome_figures_count_every_seed_once(study, name):
+    """Each setting's bars add up to its runs, binned by the share of test
+    episodes that deliver all 40 pieces; the binning agrees with the
+    summary's test success rate, and no bar sits at a ceiling."""
+    fig = PAPER_FIGURES[name](study)
+    ax = fig.get_axes()[0]
+    settings = EXPECTED[name]
+    widths = np.array([b.get_width() for b in ax.patches]).reshape(3, len(settings))
+    runs = study.summary.setting.value_counts()
+    assert widths.sum(axis=0).tolist() == [runs[s] for s in settings]
+    stuck = study.summary.set_index("setting").test_success_rate < 0.05
+    stuck = stuck.groupby(level=0).sum()
+    assert widths[2].tolist() == [stuck[s] for s in settings]  # "< 5 %"
+    assert widths[0].min() < widths.sum(axis=0).max()  # not every seed at the top
+    assert "40" not in ax.get_xlabel() and ax.get_xlabel() == "seeds"
     plt.close(fig)
