@@ -34,13 +34,18 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from pandas.io.formats.style import Styler
 
 from gmrl_lite.plots import (
     METHOD_COLORS,
     SMALL,
     WIDTH,
+    dress,
+    finish,
     label,
     legend_below,
+    method_names,
+    min_span,
     no_data,
     panel_grid,
     plot_band,
@@ -283,19 +288,17 @@ def plot_points(
             plot_band(ax, band, by="point", x=x, style=style)
     xlabel = "training episode" if "episode_bin" in grid.curves else "environment step"
     for ax, y in zip(axes, ys, strict=True):
-        ax.set_xlabel(xlabel)
-        ax.set_title(label(y), fontsize=10)
-        ax.grid(alpha=0.3)
-        if not ax.lines:
-            no_data(ax, "no curves at these grid points")
-        elif y in logy:
+        dress(ax, label(y), xlabel, empty="no curves at these grid points")
+        if ax.lines and y in logy:
             ax.set_yscale("log")
         if y == "success":
             ax.set_ylim(-0.02, 1.02)
-    legend_below(fig, axes)
+        if y == "lam" and ax.lines:  # AM-WGM's λ moves by α per schedule point
+            ax.set_title(
+                f"λ (its IQM moves by {min_span(ax, 0.1):.2g} at most)", fontsize=10
+            )
     n = max((len(grid.runs(**p)) for p in points), default=0)
-    fig.suptitle(f"{title}  (IQM over {n} seeds, 95 % bootstrap band)".strip())
-    return fig
+    return finish(fig, axes, f"{title}  (IQM over {n} seeds, 95 % bootstrap band)")
 
 
 def _tick(v: Any) -> str:
@@ -314,10 +317,8 @@ def plot_table(
     axes named by `LABELS` (λ, ζ, …), at most `WIDTH` wide; `bar_label`
     names the colour bar.  An empty table says "no data"."""
     rows, cols = table.shape
-    fig, ax = plt.subplots(
-        figsize=(min(WIDTH, 1.0 * cols + 2.6), 0.5 * rows + 1.7),
-        layout="constrained",
-    )
+    size = (min(WIDTH, 1.0 * cols + 2.6), 0.5 * rows + 1.7)
+    fig, ax = plt.subplots(figsize=size, layout="constrained")
     ax.set(xlabel=label(table.columns.name), ylabel=label(table.index.name))
     if len(ax.get_ylabel()) <= 2:  # a Greek letter reads upright
         ax.set_ylabel(ax.get_ylabel(), rotation=0, labelpad=12, va="center")
@@ -333,9 +334,7 @@ def plot_table(
         if np.isfinite(v):
             r, g, b, _ = image.cmap(image.norm(v))
             color = "k" if 0.299 * r + 0.587 * g + 0.114 * b > 0.5 else "w"
-            ax.text(
-                j, i, format(v, fmt), ha="center", va="center", fontsize=10, color=color
-            )
+            ax.text(j, i, format(v, fmt), ha="center", va="center", color=color)
     fig.colorbar(image, ax=ax).set_label(bar_label, fontsize=SMALL)
     return fig
 
@@ -382,25 +381,16 @@ def plot_sensitivity(
             rows.append((xv, m["iqm"], m["iqm"] - m["low"], m["high"] - m["iqm"]))
         if rows:
             xs, mid, *err = map(np.asarray, zip(*rows, strict=True))
-            ax.errorbar(
-                xs,
-                mid,
-                yerr=err,
-                marker="o",
-                capsize=3,
-                label=f"{label(by)}={value:g}",
-            )
+            kw = {"marker": "o", "capsize": 3, "label": f"{label(by)}={value:g}"}
+            ax.errorbar(xs, mid, yerr=err, **kw)
     if baseline is not None:
         m = grid.metric(metric, fill, **baseline)
         ax.axhline(m["iqm"], color="k", ls=":", label="wogm")
         ax.axhspan(m["low"], m["high"], color="k", alpha=0.1, lw=0)
-    ax.set(xlabel=label(x), ylabel=label(metric))
-    ax.grid(alpha=0.3)
-    if not ax.lines and not ax.containers:
-        no_data(ax)
-    elif own:
+    dress(ax, "", label(x)).set_ylabel(label(metric))
+    if ax.lines and own:
         legend_below(fig)
-    else:
+    elif ax.lines:
         ax.legend(fontsize=SMALL)
     return fig
 
@@ -421,9 +411,16 @@ def percent_change_notes(
         elif not len(base):
             notes[env] = "no WOGM score"
         elif base.mean() == 0:
-            same = (score == 0).all()
-            notes[env] = "every method scored 0" if same else "WOGM scored 0"
+            notes[env] = f"{'every method' if (score == 0).all() else 'WOGM'} scored 0"
     return notes
+
+
+def _ci(point: float, low: float, high: float, digits: int | None = None) -> str:
+    """ "point [low, high]" in `digits` decimals (default: 0 from 10 up, else 2)."""
+    if not np.isfinite([point, low, high]).all():
+        return "–"
+    d = digits if digits is not None else 0 if max(abs(low), abs(high)) >= 10 else 2
+    return f"{point:.{d}f} [{low:.{d}f}, {high:.{d}f}]"
 
 
 def iqm_table(
@@ -433,21 +430,61 @@ def iqm_table(
     index: str | Sequence[str] = "method",
     digits: int = 0,
 ) -> pd.DataFrame:
-    """A study table (columns n, <metric>_iqm, <metric>_ci_low,
-    <metric>_ci_high) as a student reads it: the seeds, and one column per
-    metric, "IQM [low, high]", named by `LABELS`: narrow enough to fit."""
+    """A study table (columns n, <metric>_iqm, <metric>_ci_low, _ci_high),
+    or `stats.aggregate_table`'s (n, n_tasks, <stat>, <stat>_low, _high), as
+    a student reads it: the seeds (runs, tasks), and one column per metric,
+    "IQM [low, high]", named by `LABELS`: narrow enough to fit."""
     t = pd.DataFrame(table)
     index = [index] if isinstance(index, str) else list(index)
     keys = t.set_index(index).index
     out = pd.DataFrame(index=keys.rename(label(index[0])) if len(index) == 1 else keys)
-    if "n" in t:
-        out["seeds"] = t["n"].to_numpy()
-    for m in metrics:
-        cols = [f"{m}_{k}" for k in ("iqm", "ci_low", "ci_high")]
-        out[f"{label(m)}, IQM [95 % CI]"] = [
-            f"{a:.{digits}f} [{b:.{digits}f}, {c:.{digits}f}]"
-            if np.isfinite([a, b, c]).all()
-            else "–"
-            for a, b, c in t.reindex(columns=cols).to_numpy(float)
-        ]
+    counts = {"runs" if "n_tasks" in t else "seeds": "n", "tasks": "n_tasks"}
+    out = out.assign(**{k: t[c].to_numpy() for k, c in counts.items() if c in t})
+    for m in metrics:  # a study's <m>_iqm, _ci_low, _ci_high; else <m>, _low, _high
+        kind = (
+            ("_iqm", "_ci_low", "_ci_high")
+            if f"{m}_iqm" in t
+            else ("", "_low", "_high")
+        )
+        name = f"{label(m)}{', IQM' if kind[0] else ''} [95 % CI]"
+        cis = t.reindex(columns=[m + k for k in kind]).to_numpy(float)
+        out[name] = [_ci(*v, digits) for v in cis]
     return out
+
+
+def claims_table(claims: pd.DataFrame | Sequence[Mapping[str, Any]]) -> Styler:
+    """Claims (a study's claims.csv rows, or `verdicts`) as a student reads
+    them: the whole claim, "difference [95 % CI]", "P(improvement)" when
+    known, and the verdict; no index, wrapped to JupyterLab's width."""
+    c = pd.DataFrame(claims).reset_index(drop=True)
+    if "claim" not in c:  # verdicts: per env, metric and GM method against WOGM
+        c["claim"] = [
+            f"{m} beats wogm on {e.split('/')[-1]}, {label(x)} (n\u00a0=\u00a0{n})"
+            for e, m, x, n in zip(c.env_id, c.method, c.metric, c.n, strict=True)
+        ]
+    out = pd.DataFrame({"claim": c.claim.map(method_names)})
+    cis = c.reindex(columns=["difference", "ci_low", "ci_high"]).to_numpy(float)
+    out["difference [95 % CI]"] = [_ci(*v) for v in cis]
+    if "p_improvement" in c:
+        out["P(improvement)"] = c.p_improvement.map("{:.2f}".format)
+    out["verdict"] = c.verdict
+    wrap = {"text-align": "left", "white-space": "normal", "max-width": "32em"}
+    styled = out.style.hide(axis="index").set_properties(["claim"], **wrap)
+    head = [{"selector": "th.col0", "props": list(wrap.items())}]  # "claim" too
+    return styled.set_table_styles(head)
+
+
+def runs_table(
+    runs: pd.DataFrame, columns: Sequence[str], by: Sequence[str] = ("method", "lam")
+) -> Styler:
+    """A sweep's runs named by their setting ("M-WGM λ=0.25" from the fields
+    `by`; WOGM by its name alone), not by their key hash, then the seed and
+    `columns` named by `LABELS`, to two decimals."""
+    out = runs[["seed", *columns]].rename(columns=label)
+    names = [
+        [r[by[0]], *(f"{label(f)}={r[f]:g}" for f in by[1:])]
+        for _, r in runs.iterrows()
+    ]
+    names = [" ".join(n if n[0] != "wogm" else n[:1]) for n in names]
+    out.insert(0, "setting", [method_names(n) for n in names])
+    return out.style.hide(axis="index").format(precision=2)

@@ -138,3 +138,90 @@ def test_study_name_is_a_short_name_for_its_spec(name, capsys):
     assert cli.main(["study", name, "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert out.startswith(f"{spec.name}: {len(plan(spec))} runs")
+
+
+# -- tables a student reads (#21 item 4, screenshot review) ----------------------
+
+CLAIMS = pd.DataFrame(
+    {
+        "claim": ["f-wgm converges faster than wogm", "m-wgm has a shorter test task "
+                  "time than u-wgm (a claim longer than pandas' 50 characters)"],
+        "a": ["f-wgm", "m-wgm"],
+        "b": ["wogm", "u-wgm"],
+        "figure": ["converged", "test_task_time_median"],
+        "difference": [-1660.83, 0.8312],
+        "ci_low": [-2136.6, 0.571],
+        "ci_high": [-1178.4, 1.093],
+        "p_improvement": [0.8728, 0.2],
+        "verdict": ["reproduced", "contradicted"],
+    }
+)  # fmt: skip
+
+
+def test_claims_table_has_plain_columns_and_whole_claims():
+    styler = results.claims_table(CLAIMS)
+    table = styler.data
+    assert list(table.columns) == [
+        "claim",
+        "difference [95 % CI]",
+        "P(improvement)",
+        "verdict",
+    ]
+    assert table.claim.tolist()[0] == "F-WGM converges faster than WOGM"
+    assert table["difference [95 % CI]"].tolist() == [
+        "-1661 [-2137, -1178]",
+        "0.83 [0.57, 1.09]",
+    ]
+    assert table["P(improvement)"].tolist() == ["0.87", "0.20"]
+    html = styler.to_html()
+    assert "ci_low" not in html and "p_improvement" not in html
+    assert "longer than pandas' 50 characters)" in html  # not cut off
+    assert "white-space: normal" in html and "max-width: 32em" in html  # wraps
+
+
+def test_claims_table_of_verdicts_writes_the_claim():
+    r = pd.concat(
+        [
+            rows({"wogm": [1, 2, 3], "m-wgm": [4, 5, 6]}).assign(env_id=e)
+            for e in ("ALE/Gopher-v5", "Ant-v5")
+        ]
+    )
+    table = results.claims_table(results.verdicts(r)).data
+    assert list(table.columns) == ["claim", "difference [95 % CI]", "verdict"]
+    assert table.claim.tolist()[0] == (
+        "M-WGM beats WOGM on Gopher-v5, max moving-average return (n\u00a0=\u00a03)"
+    )
+
+
+def test_runs_table_names_settings_not_key_hashes():
+    runs = pd.DataFrame(
+        {
+            "key": ["70ad5df7c2c06488", "c0ffee00c0ffee00"],
+            "method": ["wogm", "m-wgm"],
+            "lam": [0.5, 0.25],
+            "seed": [0, 0],
+            "test_success_rate": [0.5, 0.125],
+        }
+    )
+    styler = results.runs_table(runs, ["test_success_rate"])
+    assert styler.data.setting.tolist() == ["WOGM", "M-WGM λ=0.25"]
+    assert list(styler.data.columns) == ["setting", "seed", "test success rate"]
+    html = styler.to_html()
+    assert "70ad5df7c2c06488" not in html and "key" not in html
+    assert "0.12" in html  # two decimals
+
+
+def test_iqm_table_of_an_aggregate_table():
+    agg = pd.DataFrame(
+        {"method": ["wogm"], "n": [50], "n_tasks": [4], "iqm": [0.902],
+         "iqm_low": [0.75], "iqm_high": [0.96], "optimality_gap": [0.389],
+         "optimality_gap_low": [0.312], "optimality_gap_high": [0.481]}
+    )  # fmt: skip
+    out = results.iqm_table(agg, ["iqm", "optimality_gap"], digits=2)
+    assert list(out.columns) == [
+        "runs",
+        "tasks",
+        "IQM [95 % CI]",
+        "optimality gap [95 % CI]",
+    ]
+    assert out.loc["wogm"].tolist() == [50, 4, "0.90 [0.75, 0.96]", "0.39 [0.31, 0.48]"]
