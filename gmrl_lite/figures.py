@@ -25,7 +25,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from gmrl_lite.cell_records import read_table
+from gmrl_lite.cell_records import LAYER_BIN, read_table
 from gmrl_lite.cell_study import DEFAULT_OUT, METHODS, setting
 from gmrl_lite.envs.optimal import optimal_task_time
 from gmrl_lite.plots import (
@@ -82,11 +82,11 @@ class Study:
 
     @cached_property
     def layers(self) -> pd.DataFrame:
-        """Per 50-episode bin, robot and layer: active weights and neurons;
+        """Per bin of LAYER_BIN training episodes, robot and layer: active weights and neurons;
         `episode` is the bin's end (episodes done), capped at the last one."""
         la = self._table("layers")
         end = self.summary.train_episodes.max()
-        return la.assign(episode=np.minimum(la.episode_bin + 50, end))
+        return la.assign(episode=np.minimum(la.episode_bin + LAYER_BIN, end))
 
     @cached_property
     def optimum(self) -> int:
