@@ -393,20 +393,28 @@ def markdown(root: Path = DEFAULT_OUT) -> str:
     return "\n".join([*md_table(table), "", *md_table(claim_table)]) + "\n"
 
 
-def confounds_markdown() -> str:
-    """The README's tables of the confounds: the paper's claims with the
-    learning rate controlled, and each controlled comparison (a − b [CI])."""
-    lines = md_table(pd.read_csv(CONFOUNDS_OUT / "reproduction.csv"))
+def confounds_table() -> pd.DataFrame:
+    """Each controlled comparison as a row: the question, settings a and b
+    (their seeds in brackets), and per figure a − b [95 % CI] with the side
+    the CI favours."""
     pairs = pd.read_csv(CONFOUNDS_OUT / "confounds.csv")
     pairs["text"] = [f"{_difference(r)} {r.verdict}" for r in pairs.itertuples()]
     seeds = {k: len(g) for k, g in all_runs().items()}
+    headers = {figure: header for figure, header, _ in TABLE_FIGURES}
     rows = []
     for (q, a, b), g in pairs.groupby(["question", "a", "b"], sort=False):
         text = dict(zip(g.figure, g.text, strict=True))
         named = (f"{s} ({seeds.get(s, 0)})" for s in (a, b))
         rows.append([q, *named, *(text.get(f, "") for f in CONFOUND_FIGURES)])
-    table = pd.DataFrame(rows, columns=["question", "a", "b", *CONFOUND_FIGURES])
-    return "\n".join([*lines, "", *md_table(table)]) + "\n"
+    columns = ["question", "a", "b", *(headers[f] for f in CONFOUND_FIGURES)]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def confounds_markdown() -> str:
+    """The README's tables of the confounds: the paper's claims with the
+    learning rate controlled, and each controlled comparison (a − b [CI])."""
+    lines = md_table(pd.read_csv(CONFOUNDS_OUT / "reproduction.csv"))
+    return "\n".join([*lines, "", *md_table(confounds_table())]) + "\n"
 
 
 STUDIES = {  # name: (spec, write the report, the README's tables)
