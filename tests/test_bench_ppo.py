@@ -29,3 +29,30 @@ def test_bench_sb3_kwargs_mirror_the_config():
     assert kw["learning_rate"](0.5) == pytest.approx(5e-4)  # lin_1e-3
     assert kw["clip_range"](0.5) == pytest.approx(0.1)  # lin_0.2
     assert kw["policy_kwargs"]["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
+
+
+def test_bench_ppo_out_keeps_each_seed_and_a_rerun_skips_it(
+    tmp_path, monkeypatch, capsys
+):
+    pytest.importorskip("stable_baselines3")
+    import json
+
+    import pandas as pd
+
+    from gmrl_lite.bench import ppo as bench
+
+    args = ["--quick", "--sets", "cartpole", "--seeds", "1", "--out", str(tmp_path)]
+    assert bench.main(args) == 0
+    first = capsys.readouterr().out.strip().splitlines()
+    rows = pd.read_csv(tmp_path / "results.csv")
+    assert sorted(rows.implementation) == sorted(bench.IMPLEMENTATIONS)
+    assert set(rows.seed) == {1} and set(rows.steps) == {4096}
+    assert "command" in json.loads((tmp_path / "PROVENANCE.json").read_text())
+
+    def no_training(cfg):
+        raise AssertionError("a kept seed was trained again")
+
+    monkeypatch.setattr(bench, "run_ours", no_training)
+    monkeypatch.setattr(bench, "run_sb3", no_training)
+    assert bench.main(args) == 0
+    assert capsys.readouterr().out.strip().splitlines() == first

@@ -8,6 +8,12 @@ the final evaluation returns (deterministic, 10 episodes) with a one-sided
 Mann-Whitney test of "ours is worse", and GM's overhead ``1 - sps_mwgm /
 sps_wogm``.  SB3 resets a finished sub-env in the same step (Gymnasium 1.x:
 the next).  Last line: ``ppo_sps_vs_sb3=<the smaller set ratio>``.
+
+``--sets halfcheetah --steps 1000000 --seeds 3 --out data/halfcheetah_sb3``
+places our baseline's level on the paper's largest claimed gain (issue 20):
+with ``--out`` every finished seed is a row of ``OUT/results.csv`` (written
+atomically, with ``OUT/PROVENANCE.json``), and a rerun skips the seeds that
+are there, so hours of runs can go on over sessions.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import argparse
 import statistics
 import time
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,7 +34,9 @@ say = partial(print, flush=True)  # a line per run as it ends, also into a pipe
 SETS = {
     "cartpole": ("CartPole-v1", "sb3-cartpole"),
     "mujoco": ("InvertedDoublePendulum-v5", "sb3-mujoco"),
+    "halfcheetah": ("HalfCheetah-v5", "sb3-mujoco"),  # only when asked for
 }
+IMPLEMENTATIONS = ("ours", "sb3", "ours m-wgm")  # a row per seed and each
 
 
 def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
@@ -87,23 +96,52 @@ def run_ours(cfg: ppo.Config) -> tuple[float, float]:
     return s["sps"], s["final_eval_return"]
 
 
-def compare(name: str, seeds: int, steps: int) -> float:
-    """One set: a line per seed, then the summary line; returns the sps ratio."""
+def compare(name: str, seeds: int, steps: int, out: Path | None = None) -> float:
+    """One set: a line per seed, then the summary line; returns the sps ratio.
+    With `out`, each seed's results are kept in OUT/results.csv as they end."""
+    import pandas as pd
     from scipy.stats import mannwhitneyu
+
+    from gmrl_lite.config import provenance, write_json, write_table
 
     env_id, preset = SETS[name]
     base = dict(env_id=env_id, preset=preset, total_timesteps=steps, eval_every=0)
+    table = out / "results.csv" if out else None
+    rows = pd.read_csv(table).to_dict("records") if table and table.exists() else []
     runs = []
     for seed in range(1, seeds + 1):
-        wogm, mwgm = (
-            ppo.make_config(method=m, seed=seed, **base) for m in ("wogm", "m-wgm")
-        )
-        runs.append((run_ours(wogm), run_sb3(wogm), run_ours(mwgm)))
+        kept = [
+            r for r in rows if (r["set"], r["seed"], r["steps"]) == (name, seed, steps)
+        ]
+        if len(kept) == len(IMPLEMENTATIONS):
+            by = {r["implementation"]: (r["sps"], r["final_eval_return"]) for r in kept}
+            runs.append(tuple(by[k] for k in IMPLEMENTATIONS))
+        else:
+            wogm, mwgm = (
+                ppo.make_config(method=m, seed=seed, **base) for m in ("wogm", "m-wgm")
+            )
+            runs.append((run_ours(wogm), run_sb3(wogm), run_ours(mwgm)))
         (ours, r), (sb3, r3), (gm, _) = runs[-1]
         say(
             f"{name} seed {seed}: ours {ours:.0f} sps, return {r:.1f}; "
             f"sb3 {sb3:.0f} sps, return {r3:.1f}; m-wgm {gm:.0f} sps"
         )
+        if table and not kept:
+            for k, (sps, ret) in zip(IMPLEMENTATIONS, runs[-1], strict=True):
+                rows.append(
+                    dict(
+                        set=name,
+                        env_id=env_id,
+                        seed=seed,
+                        steps=steps,
+                        preset=preset,
+                        implementation=k,
+                        sps=sps,
+                        final_eval_return=ret,
+                    )
+                )
+            write_table(table, pd.DataFrame(rows))
+            write_json(out / "PROVENANCE.json", provenance())
     ratio = statistics.median(ours[0] / sb3[0] for ours, sb3, _ in runs)
     overhead = statistics.median(1 - gm[0] / ours[0] for ours, _, gm in runs)
     ours, sb3 = ([run[k][1] for run in runs] for k in (0, 1))
@@ -122,13 +160,14 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m gmrl_lite bench ppo")
     p.add_argument("--seeds", type=int, default=5, help="seeds per set")
     p.add_argument("--steps", type=int, default=100_000, help="steps per run")
-    p.add_argument("--sets", nargs="+", default=[*SETS], choices=SETS)
+    p.add_argument("--sets", nargs="+", default=["cartpole", "mujoco"], choices=SETS)
+    p.add_argument("--out", type=Path, help="keep each seed's results in OUT/")
     p.add_argument("--quick", action="store_true", help="4096 steps (smoke test)")
     args = p.parse_args(argv)
     if min(args.seeds, args.steps) < 1:
         p.error("--seeds and --steps must be >= 1")
     torch.set_num_threads(1)
     steps = 4096 if args.quick else args.steps
-    ratio = min(compare(s, args.seeds, steps) for s in args.sets)
+    ratio = min(compare(s, args.seeds, steps, args.out) for s in args.sets)
     print(f"ppo_sps_vs_sb3={ratio:.2f}")
     return 0
