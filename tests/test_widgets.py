@@ -189,8 +189,8 @@ def test_live_runs_plot_a_run_too_short_for_layer_measurements():
     (result,) = train(cfg, progress=False)
     assert result.layers.empty
     fig = plot_live_runs({"short": result}, ("success", "mean_momentum", "lam"))
-    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
-    assert texts == ["no data: the run is too short"]
+    texts = [" ".join(t.get_text().split()) for ax in fig.axes for t in ax.texts]
+    assert texts == ["no data: the run is too short"]  # wrapped to its panel
     assert fig.axes[0].lines and fig.axes[2].lines
     plt.close(fig)
 
