@@ -223,8 +223,9 @@ def plot_band(
         if len(part):
             kw = style(name) if style else {"color": METHOD_COLORS.get(name)}
             marker = "o" if len(part) == 1 else None
-            ax.plot(part[x], part.iqm, label=str(name), marker=marker, **kw)
-            ax.fill_between(part[x], part.low, part.high, alpha=0.2, lw=0, **kw)
+            (line,) = ax.plot(part[x], part.iqm, label=str(name), marker=marker, **kw)
+            color = line.get_color()  # the band in its line's colour, cycled too
+            ax.fill_between(part[x], part.low, part.high, alpha=0.2, lw=0, color=color)
     return ax
 
 

@@ -597,3 +597,28 @@ def test_plot_points_says_how_far_lambda_moves(toy_grid):
     assert ax.get_title() == "λ (its IQM moves by 0.001 at most)"
     low, high = ax.get_ylim()
     assert high - low >= 0.1 - 1e-12  # not 0.499–0.500 across the whole panel
+
+
+def test_plot_band_shades_each_band_in_its_lines_colour():
+    """A line without a set colour takes the next one of the cycle; its band
+    must take the same (07's four grid points had every band light blue)."""
+    import matplotlib.colors as mcolors
+
+    from gmrl_lite.plots import plot_band
+
+    band = pd.DataFrame(
+        {
+            "point": ["a", "a", "b", "b"],
+            "episode": [1, 2, 1, 2],
+            "iqm": [0.1, 0.2, 0.3, 0.4],
+            "low": [0.0, 0.1, 0.2, 0.3],
+            "high": [0.2, 0.3, 0.4, 0.5],
+        }
+    )
+    fig, ax = plt.subplots()
+    plot_band(ax, band, by="point", style=lambda _: {"color": None})
+    lines = [mcolors.to_rgb(line.get_color()) for line in ax.lines]
+    fills = [tuple(c.get_facecolor()[0][:3]) for c in ax.collections]
+    assert lines[0] != lines[1]
+    assert np.allclose(fills, lines)
+    plt.close(fig)

@@ -1,5 +1,7 @@
 """The library stays "lite": no module over 600 lines (issue 19).  The
-total's target (<= 5,500 lines) is not met yet (8,500)."""
+total's target (<= 5,500 lines) is not met (8,357 on 2026-12-22:
+issue 19 asks which capabilities to drop); the README's module map lists
+every module."""
 
 from pathlib import Path
 
