@@ -418,7 +418,9 @@ def iqm_table(
     t = pd.DataFrame(table)
     index = [index] if isinstance(index, str) else list(index)
     keys = t.set_index(index).index
-    out = pd.DataFrame(index=keys.rename(label(index[0])) if len(index) == 1 else keys)
+    if len(index) == 1:  # a method or setting as the paper writes it (M-WGM)
+        keys = pd.Index([method_names(str(k)) for k in keys], name=label(index[0]))
+    out = pd.DataFrame(index=keys)
     counts = {"runs" if "n_tasks" in t else "seeds": "n", "tasks": "n_tasks"}
     out = out.assign(**{k: t[c].to_numpy() for k, c in counts.items() if c in t})
     for m in metrics:  # a study's <m>_iqm, _ci_low, _ci_high; else <m>, _low, _high

@@ -224,4 +224,4 @@ def test_iqm_table_of_an_aggregate_table():
         "IQM [95 % CI]",
         "optimality gap [95 % CI]",
     ]
-    assert out.loc["wogm"].tolist() == [50, 4, "0.90 [0.75, 0.96]", "0.39 [0.31, 0.48]"]
+    assert out.loc["WOGM"].tolist() == [50, 4, "0.90 [0.75, 0.96]", "0.39 [0.31, 0.48]"]
