@@ -145,7 +145,8 @@ def _bars(
         n, total = len(v), runs.get(name, 0)
         short = method_names(name).replace(" 3×20", "\n3×20").replace(" λ", "\nλ")
         ticks.append(short + ("" if n == total else f"\nn={n}/{total}"))
-    ax.set_xticks(range(len(order)), ticks, fontsize=SMALL)
+    turn = {"rotation": 30, "ha": "right"} if len(order) > 4 else {}  # no touching
+    ax.set_xticks(range(len(order)), ticks, fontsize=SMALL, **turn)
     ax.grid(alpha=0.3, axis="y")
     if not len(seeds):
         no_data(ax)
