@@ -376,8 +376,8 @@ def test_iqm_table_is_one_readable_column_per_metric():
     )
     out = results.iqm_table(table, ["final_eval_return"])
     assert list(out.columns) == ["seeds", "final evaluation return, IQM [95 % CI]"]
-    assert out.loc["wogm"].tolist() == [10, "500 [499, 500]"]
-    assert out.loc["m-wgm"].tolist() == [0, "–"]
+    assert out.loc["WOGM"].tolist() == [10, "500 [499, 500]"]
+    assert out.loc["M-WGM"].tolist() == [0, "–"]
     empty = results.iqm_table(table.iloc[:0], ["final_eval_return"])
     assert len(empty) == 0 and "seeds" in empty
 
