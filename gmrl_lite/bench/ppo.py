@@ -36,7 +36,7 @@ SETS = {
     "mujoco": ("InvertedDoublePendulum-v5", "sb3-mujoco"),
     "halfcheetah": ("HalfCheetah-v5", "sb3-mujoco"),  # only when asked for
 }
-IMPLEMENTATIONS = ("ours", "sb3", "ours m-wgm")  # a row per seed and each
+IMPLEMENTATIONS = ("ours", "sb3", "ours m-wgm")  # with --out: a row each, per seed
 
 
 def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
