@@ -1,4 +1,5 @@
-"""Hyperparameter sweeps: `python -m gmrl_lite sweep SPEC [--workers N] [--dry-run]`.
+"""Hyperparameter sweeps: `python -m gmrl_lite sweep SPEC [--workers N] [--dry-run]
+[--report-only]`.
 
 A spec (TOML, YAML or `Spec(...)`; examples in sweeps/ and the README) has `name`,
 `trainer` (robot-cell, ppo, or notebook with `notebook = "path.ipynb"`, whose
@@ -419,7 +420,8 @@ def _write_provenance(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """`python -m gmrl_lite sweep SPEC [--executor ...] [--workers N] [--dry-run]`."""
+    """`python -m gmrl_lite sweep SPEC [--executor ...] [--workers N] [--dry-run]
+    [--report-only]`; --report-only rebuilds the tables from the finished runs."""
     argv = list(sys.argv[2:] if argv is None else argv)
     parser = argparse.ArgumentParser(
         prog="python -m gmrl_lite sweep", description=__doc__.split("\n")[0]
@@ -428,9 +430,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--executor", default="local", help="local or dask://host:port")
     parser.add_argument("--workers", type=int, help="local processes (default: all)")
     parser.add_argument("--dry-run", action="store_true", help="list the runs only")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: rebuild results.csv and curves.csv from the finished runs",
+    )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     try:
+        if args.report_only:
+            spec = Spec.from_file(args.spec)
+            rows = write_tables(spec)
+            print(f"{spec.name}: tables of {len(rows)} runs in {spec.out}")
+            return 0
         run_sweep(
             Spec.from_file(args.spec),
             executor=args.executor,

@@ -543,3 +543,20 @@ def test_a_committed_grid_run_repeats_exactly_on_this_machine():
     first, second = (execute("robot-cell", [("k", config)])[0] for _ in range(2))
     assert first["summary"] == second["summary"]
     assert first["curve"] == second["curve"] and first["curve"]
+
+
+def test_report_only_rebuilds_the_tables_and_runs_nothing(tmp_path, capsys):
+    from gmrl_lite.sweep import main
+
+    out = tmp_path / "out"
+    spec_file = write_toml(tmp_path / "spec.toml", out, runs_per_seed=1, seeds=1)
+    assert main([str(spec_file), "--workers", "1", "--no-progress"]) == 0
+    results = (out / "results.csv").read_bytes()
+    (out / "results.csv").unlink()
+    (out / "curves.csv").unlink()
+    runs_before = sorted(p.name for p in (out / "runs").iterdir())
+    assert main([str(spec_file), "--report-only"]) == 0
+    assert "tables of 1 runs" in capsys.readouterr().out
+    assert (out / "results.csv").read_bytes() == results
+    assert (out / "curves.csv").exists()
+    assert sorted(p.name for p in (out / "runs").iterdir()) == runs_before
