@@ -60,6 +60,9 @@ average of the last 100 training-episode returns; final_eval_return: the
 deterministic policy after training (10 episodes; Atari: 3)."""
 GM = ("m-wgm", "am-wgm")
 """The GM methods of the PPO studies."""
+ONE_SEED = ("one seed: no CI", "one seed: no verdict")
+"""What `claims_table` shows for a comparison of one seed (n = 1) instead of
+a zero-wide interval and a verdict: one seed has no spread to judge by."""
 
 
 def read(folder: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -404,6 +407,13 @@ def _ci(point: float, low: float, high: float, digits: int | None = None) -> str
     return f"{point:.{d}f} [{low:.{d}f}, {high:.{d}f}]"
 
 
+def _one_seed(point: float) -> str:
+    """ "point (one seed: no CI)", in `_ci`'s default decimals."""
+    if not np.isfinite(point):
+        return ONE_SEED[0]
+    return f"{point:.{0 if abs(point) >= 10 else 2}f} ({ONE_SEED[0]})"
+
+
 def iqm_table(
     table: pd.DataFrame | Sequence[Mapping[str, Any]],
     metrics: Sequence[str],
@@ -438,19 +448,24 @@ def iqm_table(
 def claims_table(claims: pd.DataFrame | Sequence[Mapping[str, Any]]) -> Styler:
     """Claims (a study's claims.csv rows, or `verdicts`) as a student reads
     them: the whole claim, "difference [95 % CI]", "P(improvement)" when
-    known, and the verdict; no index, wrapped to JupyterLab's width."""
+    known, and the verdict; no index, wrapped to JupyterLab's width.  A row
+    of one seed (n = 1) shows its difference with `ONE_SEED` instead."""
     c = pd.DataFrame(claims).reset_index(drop=True)
     if "claim" not in c:  # verdicts: per env, metric and GM method against WOGM
         c["claim"] = [
             f"{m} beats wogm on {e.split('/')[-1]}, {label(x)} (n\u00a0=\u00a0{n})"
             for e, m, x, n in zip(c.env_id, c.method, c.metric, c.n, strict=True)
         ]
+    one = c["n"].eq(1).to_numpy() if "n" in c else np.zeros(len(c), bool)
     out = pd.DataFrame({"claim": c.claim.map(method_names)})
     cis = c.reindex(columns=["difference", "ci_low", "ci_high"]).to_numpy(float)
-    out["difference [95 % CI]"] = [_ci(*v) for v in cis]
+    out["difference [95 % CI]"] = [
+        _one_seed(v[0]) if alone else _ci(*v) for v, alone in zip(cis, one, strict=True)
+    ]
     if "p_improvement" in c:
-        out["P(improvement)"] = c.p_improvement.map("{:.2f}".format)
-    out["verdict"] = c.verdict
+        p = c.p_improvement.map("{:.2f}".format)
+        out["P(improvement)"] = p.where(~one, "–")
+    out["verdict"] = c.verdict.where(~one, ONE_SEED[1])
     wrap = {"text-align": "left", "white-space": "normal", "max-width": "32em"}
     styled = out.style.hide(axis="index").set_properties(["claim"], **wrap)
     head = [{"selector": "th.col0", "props": list(wrap.items())}]  # "claim" too

@@ -193,6 +193,24 @@ def test_claims_table_of_verdicts_writes_the_claim():
     )
 
 
+def test_claims_table_gives_one_seed_no_interval_and_no_verdict():
+    r = pd.concat(
+        [
+            rows({"wogm": [100.0], "m-wgm": [1995.0]}).assign(env_id="ALE/Skiing-v5"),
+            rows({"wogm": [1, 2, 3], "m-wgm": [4, 5, 6]}).assign(env_id="Ant-v5"),
+        ]
+    )
+    judged = results.verdicts(r)
+    assert judged.n.tolist() == [1, 3]
+    table = results.claims_table(judged).data
+    one, three = table.to_dict("records")
+    assert one["difference [95 % CI]"] == "1895 (one seed: no CI)"  # no "[a, a]"
+    assert one["verdict"] == "one seed: no verdict"
+    assert three["difference [95 % CI]"].startswith("3.00 [")
+    assert three["verdict"] == judged.verdict[1] != "one seed: no verdict"
+    assert judged.verdict.tolist()[0] == "inconclusive"  # the data: unchanged
+
+
 def test_runs_table_names_settings_not_key_hashes():
     runs = pd.DataFrame(
         {
