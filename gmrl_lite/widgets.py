@@ -3,8 +3,16 @@
 `slider_explorer(render, sliders)` shows `render(**values)` as an inline PNG
 under its sliders, redrawn (and cached) when a slider is released;
 `live_button(run, total)` runs a short training with a progress bar and shows
-its figure.  A saved notebook keeps no widget output: draw the default result
-as a plain figure as well.
+its figure.
+
+An explorer is displayed once and shows one figure: its display carries the
+widget view and, beside it, the first figure as a plain PNG.  JupyterLab
+draws the widget (the richer type).  The static site (`gmrl_lite.course`)
+keeps the widget state papermill stored, the Output's figure included, and
+its page draws the widget from it (with the widget manager nbconvert loads
+from unpkg.com); an export without widget state (a notebook saved from
+JupyterLab without it) shows the PNG instead.  So no plain copy of the
+default view is needed.
 """
 
 from __future__ import annotations
@@ -123,6 +131,13 @@ class SliderExplorer(widgets.VBox):
     def png(self, **values: Any) -> bytes:
         """The (cached) PNG for these slider values."""
         return self._entry(self.key(**values))[1]
+
+    def _repr_mimebundle_(self, **kwargs: Any) -> dict:
+        """The widget view and, for a viewer without widgets, the figure shown
+        now as a plain PNG (one display: JupyterLab shows the widget)."""
+        bundle = super()._repr_mimebundle_(**kwargs)
+        encoded = base64.b64encode(self.png()).decode("ascii")
+        return {**bundle, "image/png": encoded}
 
     def redraw(self) -> None:
         """Show the image for the sliders' current values (replacing the

@@ -6,6 +6,9 @@ import matplotlib
 
 matplotlib.use("agg")
 
+import base64
+
+import IPython.core.formatters
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
 import pytest
@@ -38,6 +41,10 @@ def shown_png(box: SliderExplorer) -> bytes:
     return out["data"]["image/png"]
 
 
+def shown_png_bytes(box: SliderExplorer) -> bytes:
+    return base64.b64decode(shown_png(box))
+
+
 def test_sliders_are_labelled_and_wait_for_release():
     lam, zeta = lam_slider(), zeta_slider()
     assert lam.description == "λ" and zeta.description == "ζ"
@@ -60,6 +67,18 @@ def test_explorer_redraws_for_a_new_lambda_and_caches_revisits():
     assert box.renders == 2
     assert box.figure() is first_fig and box.png() == first_png
     assert len(calls) == 2
+
+
+def test_explorer_displays_its_view_with_the_figure_as_a_plain_png():
+    """One display: JupyterLab draws the widget view, a page without widget
+    state (nbconvert) the PNG of the figure shown now; no render of its own."""
+    box = slider_explorer(line_render([]), {"lam": lam_slider(0.5)})
+    box.sliders["lam"].value = 1.0
+    data, _ = IPython.core.formatters.DisplayFormatter().format(box)
+    view = data["application/vnd.jupyter.widget-view+json"]
+    assert view["model_id"] == box.model_id
+    assert base64.b64decode(data["image/png"]) == box.png() == shown_png_bytes(box)
+    assert box.renders == 2
 
 
 def test_explorer_says_computing_while_it_renders_a_new_position():
