@@ -36,7 +36,13 @@ from torch.nn import functional as F
 from gmrl_lite import config
 from gmrl_lite.envs import check_env_id
 from gmrl_lite.optim import GMAdam
-from gmrl_lite.ppo_records import evaluate, load_agent, render_episode, save_run  # noqa: F401
+from gmrl_lite.ppo_records import (  # noqa: F401
+    evaluate,
+    load_agent,
+    progress_bar,
+    render_episode,
+    save_run,
+)
 
 MUJOCO_ENVS = ("InvertedDoublePendulum-v5", "HalfCheetah-v5", "Ant-v5", "Humanoid-v5")
 ATARI_GAMES = "BattleZone Frostbite Gopher Kangaroo TimePilot Zaxxon"
@@ -156,6 +162,7 @@ class Config(config.GMConfig):
 
     @property
     def uses_global_clip(self) -> bool:
+        """global gradient-norm clipping, as it applies (auto: WOGM only)"""
         auto = self.global_clip == "auto"
         return self.method == "wogm" if auto else self.global_clip == "on"
 
@@ -506,14 +513,7 @@ def run(
     `progress`: a callable called with each iteration's row, or True for a
     tqdm bar over the iterations."""
     if progress is True:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=cfg.num_iterations, desc=f"{cfg.method} {cfg.env_id}")
-
-        def progress(row: dict) -> None:
-            bar.set_postfix(avg_return=row["avg_return"], refresh=False)
-            bar.update()
-
+        progress = progress_bar(cfg)
     trainer = Trainer(cfg, progress=progress or None)
     summary = trainer.train()
     if out is not None:

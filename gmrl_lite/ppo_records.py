@@ -1,7 +1,8 @@
 """A PPO agent evaluated and rendered, the run folder that `ppo.run` writes,
 and the trained agent read back from it (CleanRL keeps such helpers in
 `cleanrl_utils`, beside the one-file algorithm; `gmrl_lite.ppo` re-exports
-them).
+them); and what a notebook shows of runs: their progress bar, their configs
+and their summaries, named as the paper names the methods.
 
 A run folder holds config.json, metrics.csv (a row per iteration), evals.csv,
 episodes.csv, model.pt (the weights and observation statistics; loadable with
@@ -13,6 +14,7 @@ is built as `<out>.partial` and renamed when complete, so a folder named
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -24,6 +26,7 @@ from gmrl_lite import config
 
 if TYPE_CHECKING:
     from gymnasium.wrappers.utils import RunningMeanStd
+    from pandas.io.formats.style import Styler
 
     from gmrl_lite.ppo import Agent, Config, Trainer
 
@@ -120,3 +123,71 @@ def render_episode(
             break
     envs.close()
     return frames
+
+
+def progress_bar(cfg: Config) -> Callable[[dict], None]:
+    """A tqdm bar over the iterations of a run of `cfg`, named as the paper
+    names the method ("M-WGM InvertedDoublePendulum-v5"), with the training
+    return so far: `ppo.run(cfg, progress=True)` calls it after each."""
+    from tqdm.auto import tqdm
+
+    from gmrl_lite.plots import method_names
+
+    name = f"{method_names(cfg.method)} {cfg.env_id.removeprefix('ALE/')}"
+    bar = tqdm(total=cfg.num_iterations, desc=name)
+
+    def advance(row: dict) -> None:
+        value = row.get("avg_return", float("nan"))
+        shown = "none yet" if not np.isfinite(value) else f"{value:.1f}"
+        bar.set_postfix_str(f"training return {shown}", refresh=False)
+        bar.update()
+
+    advance.bar = bar
+    return advance
+
+
+def config_table(configs: Mapping[str, Config], fields: Sequence[str]) -> Styler:
+    """Configs side by side: a column per method (as the paper names it), a
+    row per field, named by the field's docstring (`config.field_docs`; a
+    property by its own) with the field's name beside it, which is what
+    `make_config` takes."""
+    import pandas as pd
+
+    from gmrl_lite.plots import label, method_names
+
+    first = next(iter(configs.values()))
+    docs = config.field_docs(type(first))
+    what = [docs.get(f) or getattr(type(first), f).__doc__ or label(f) for f in fields]
+    what = [w.replace("M_ζ", "$M_\\zeta$") for w in what]  # as the notebooks write it
+    table = pd.DataFrame({"setting": what, "field": list(fields)})
+    for method, cfg in configs.items():
+        table[method_names(method)] = [_shown(getattr(cfg, f)) for f in fields]
+    wrap = {"text-align": "left", "white-space": "normal", "max-width": "26em"}
+    styled = table.style.hide(axis="index").set_properties(["setting"], **wrap)
+    return styled.set_properties(["field"], **{"font-family": "monospace"})
+
+
+def _shown(value: Any) -> str:
+    """A config value as a table cell: numbers as `g` (2.5e-04 stays short)."""
+    if isinstance(value, bool) or not isinstance(value, float):
+        return str(value)
+    return f"{value:g}"
+
+
+def summary_table(
+    summaries: Mapping[str, Mapping[str, Any]], fields: Sequence[str]
+) -> Styler:
+    """The summaries of `ppo.run` by method (as the paper names it), columns
+    named by `plots.LABELS`, returns to one decimal, steps per second to
+    none; "–" where a short run finished no training episode."""
+    import pandas as pd
+
+    from gmrl_lite.plots import label, method_names
+
+    table = pd.DataFrame(
+        {method_names(m): {f: s[f] for f in fields} for m, s in summaries.items()}
+    ).T.astype(float)
+    digits = {f: 0 if f in ("sps", "training_episodes") else 1 for f in fields}
+    table = table.rename(columns=label).rename_axis(label("method"))
+    formats = {label(f): f"{{:.{d}f}}" for f, d in digits.items()}
+    return table.style.format(formats, na_rep="–")
