@@ -159,7 +159,9 @@ def export_html(
 ) -> None:
     """Export a notebook (an `.ipynb` path, or a notebook node) without its
     records to a standalone HTML page in JupyterLab's look (`kw`: HTMLExporter's
-    options; `mathjax_url` None: nbconvert's CDN)."""
+    options; `mathjax_url` None: nbconvert's CDN).  The widget state is left out:
+    a page has no kernel, and without the state every widget output falls back
+    to the plain figure or text it carries, with no widget scripts from a CDN."""
     import nbformat
     from nbconvert import HTMLExporter
 
@@ -169,7 +171,9 @@ def export_html(
         notebook = nbformat.read(str(notebook), as_version=4)
     kw.update({"mathjax_url": mathjax_url} if mathjax_url else {})
     exporter = HTMLExporter(template_name="lab", **kw)
-    body, _ = exporter.from_notebook_node(without_records(notebook))
+    notebook = without_records(notebook)
+    notebook.get("metadata", {}).pop("widgets", None)
+    body, _ = exporter.from_notebook_node(notebook)
     out.write_text(body, encoding="utf-8")
 
 

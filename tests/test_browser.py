@@ -21,6 +21,10 @@ before its inputs exist.  Every λ slider of a course notebook sits in a
 (a MutationObserver sees it however briefly; the self-test's slow explorer
 and plain `interactive` slider show the harness tells the two apart).
 
+A page of the static site (`make course`'s export) is opened from file://
+with every other request refused: its formulas must be typeset by the
+bundled MathJax and its explorer's figure drawn.
+
 Screenshots go to test-artifacts/browser/.  All tests share one JupyterLab
 server and one Chromium (xdist group "browser").  Without Chromium they skip,
 saying how to install it; `make test` installs it when run as root.
@@ -34,6 +38,7 @@ from pathlib import Path
 
 import pytest
 from browser_support import (
+    ARTIFACTS,
     DEFAULTS,
     ROOT,
     LabServer,
@@ -45,7 +50,15 @@ from browser_support import (
     write_notebook,
 )
 
-from gmrl_lite.course import COURSE_MAP, course_notebooks, notebook_number
+from gmrl_lite.course import (
+    COURSE_MAP,
+    MATHJAX,
+    bundle_mathjax,
+    course_notebooks,
+    execute,
+    export_html,
+    notebook_number,
+)
 
 pytestmark = [pytest.mark.xdist_group("browser"), pytest.mark.slow]
 
@@ -301,6 +314,63 @@ def test_notebook_runs_in_jupyterlab(lab, nb: Path):
         assert not shown, f"{nb.name}: train live shows errors:\n" + "\n\n".join(shown)
     finally:
         _close(lab, notebook)
+
+
+SITE_NB = [
+    (
+        "markdown",
+        "# offline\n\n$$D = |u / W|, \\qquad M = H(D - \\lambda\\mu)$$\n\nInline $\\lambda$.",
+    ),
+    (
+        "code",
+        "import matplotlib.pyplot as plt\n"
+        "from gmrl_lite.widgets import lam_slider, slider_explorer\n\n"
+        "def render(lam):\n"
+        "    fig, ax = plt.subplots()\n"
+        "    ax.plot([0, 1], [0, lam])\n"
+        "    return fig\n\n"
+        "slider_explorer(render, {'lam': lam_slider(0.5)})",
+    ),
+]
+
+_TYPESET = """() => window.MathJax && MathJax.Hub && MathJax.Hub.queue.pending === 0
+  && document.querySelectorAll('.mjx-chtml').length >= 2"""
+
+
+@pytest.mark.skipif(
+    not (MATHJAX / "MathJax.js").exists(),
+    reason=f"no MathJax at {MATHJAX}: apt-get install libjs-mathjax (make test does)",
+)
+def test_a_site_page_typesets_its_formulas_and_shows_its_figure_offline(lab, tmp_path):
+    """A page as `make course` writes it (bundled MathJax, no widget state),
+    opened from file:// with every other request refused."""
+    source = write_notebook(tmp_path / "offline.ipynb", SITE_NB)
+    execute(source, tmp_path / "executed.ipynb", {})
+    site = tmp_path / "site"
+    url = bundle_mathjax(site, log=lambda _: None)
+    export_html(tmp_path / "executed.ipynb", site / "offline.html", mathjax_url=url)
+    page, refused = lab[1].new_page(), []
+
+    def only_files(route):
+        if route.request.url.startswith("file:"):
+            return route.continue_()
+        refused.append(route.request.url)
+        return route.abort()
+
+    page.route("**/*", only_files)
+    try:
+        page.goto((site / "offline.html").as_uri())
+        page.wait_for_function(_TYPESET, timeout=60_000)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "site-offline.png"), full_page=True)
+        text = page.inner_text("body")
+        assert "$$" not in text and "\\qquad" not in text
+        images = page.evaluate(
+            "() => [...document.images].map(i => i.complete && i.naturalWidth)"
+        )
+        assert images and all(w > 0 for w in images)
+    finally:
+        page.close()
 
 
 def test_harness_sees_a_slider_change_its_plot(lab):

@@ -118,3 +118,31 @@ def test_without_mathjax_the_pages_use_the_cdn_and_say_so(tmp_path: Path):
     assert bundle_mathjax(tmp_path, source=tmp_path / "none", log=said.append) is None
     assert len(said) == 1 and "network access" in said[0] and "libjs-mathjax" in said[0]
     assert not (tmp_path / "mathjax").exists()
+
+
+def test_a_page_shows_an_explorer_as_its_figure_with_no_widget_scripts(tmp_path: Path):
+    """An executed explorer keeps its widget state in the notebook; the page
+    drops it, so the explorer's first figure shows as a plain PNG offline."""
+    from gmrl_lite.course import execute, export_html
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [
+        nbformat.v4.new_code_cell(
+            "import matplotlib.pyplot as plt\n"
+            "from gmrl_lite.widgets import lam_slider, slider_explorer\n\n"
+            "def render(lam):\n"
+            "    fig, ax = plt.subplots()\n"
+            "    ax.plot([0, 1], [0, lam])\n"
+            "    return fig\n\n"
+            "slider_explorer(render, {'lam': lam_slider(0.5)})"
+        )
+    ]
+    source, executed = tmp_path / "explorer.ipynb", tmp_path / "executed.ipynb"
+    nbformat.write(nb, str(source))
+    execute(source, executed, {})
+    assert nbformat.read(str(executed), as_version=4).metadata.get("widgets")
+    export_html(executed, tmp_path / "explorer.html")
+    page = (tmp_path / "explorer.html").read_text()
+    assert re.search(r'<img [^>]*src="data:image/png;base64,', page)
+    assert "application/vnd.jupyter.widget-state+json" not in page
+    assert "unpkg.com" not in page and "@jupyter-widgets/html-manager" not in page
