@@ -303,7 +303,8 @@ def train(
     target = env.tables.target
     obs, _ = env.reset(seed=[int(g.integers(2**63)) for g in rngs["starts"]])
     run_of = np.arange(S * n) // n  # the run of each cell
-    log = EpisodeLog(S, target, opt, progress, S * (c.episodes + c.test_episodes))
+    name = f"{c.method.upper()}, {S} seed" + "s" * (S > 1)  # the bar's label
+    log = EpisodeLog(S, target, opt, progress, S * (c.episodes + c.test_episodes), name)
     done_eps, final, count = np.zeros(S, np.int64), [None] * S, 0  # final: weights
     live, prev_done = np.ones(S * n, bool), np.zeros(S * n, bool)  # live: training
     ep_reward = np.zeros((S * n, 2))

@@ -77,14 +77,14 @@ class EpisodeLog:
     the progress bar that counts them."""
 
     def __init__(
-        self, runs: int, target: int, opt: Any, progress: Any, total: int
+        self, runs: int, target: int, opt: Any, progress: Any, total: int, desc: str
     ) -> None:
         from tqdm.auto import tqdm
 
         self.runs, self.target, self.opt, self.chunks = runs, target, opt, []
         self.report = progress if callable(progress) else None
         quiet = not progress or self.report is not None
-        self.bar = tqdm(total=total, unit="ep", disable=quiet)
+        self.bar = tqdm(total=total, unit="ep", disable=quiet, desc=desc)
         self.recent = np.zeros((runs, 100))  # the last 100 training successes per run
         self.updates: list[tuple] = []  # (update, episodes done, run, Σ|M∘u| per robot)
         self.layer_rows: list[tuple] = []  # (update, episodes done, run, layer stats)
