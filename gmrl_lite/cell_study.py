@@ -250,8 +250,8 @@ def confound_pairs() -> list[tuple[str, str, str]]:
         for m in methods:
             for v in variants:
                 pairs += [(question, f"{m} {v}", "wogm"), (question, f"{m} {v}", m)]
-    for start in ("empty", "random"):
-        cell = f"cells=1 start={start}"
+    for start in ("empty", "random"):  # random: the study's own starts, not named
+        cell = "cells=1" + (" start=empty" if start == "empty" else "")
         question = f"the paper's single cell, {start} starts"
         pairs += [(question, f"{m} {cell}", f"wogm {cell}") for m in GM]
     return pairs

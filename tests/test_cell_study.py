@@ -4,6 +4,7 @@ report tables follow from the runs the sweep engine made."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -140,6 +141,21 @@ def test_a_variant_names_how_a_run_departs_from_the_study():
         variant({**base, "num_envs": 1, "train_start": "empty"})
         == "cells=1 start=empty"
     )
+
+
+def test_every_confound_comparison_names_settings_the_sweeps_run():
+    from gmrl_lite.cell_study import confound_pairs, variant
+
+    sweeps = Path(__file__).resolve().parents[1] / "sweeps"
+    names = set()
+    for spec in ("robot_cell_study", "robot_cell_confounds"):
+        for run in plan(Spec.from_file(sweeps / f"{spec}.toml")):
+            if run.config["body"] == [10, 10]:
+                extra = variant(run.config)
+                names.add(run.config["method"] + (f" {extra}" if extra else ""))
+    compared = {name for _, a, b in confound_pairs() for name in (a, b)}
+    assert compared <= names, sorted(compared - names)
+    assert {"f-wgm cells=1", "f-wgm cells=1 start=empty"} <= compared
 
 
 def _runs(means: dict[str, float], seeds: int = 12, spread: float = 10.0) -> dict:
