@@ -36,6 +36,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from pandas.io.formats.style import Styler
 
+from gmrl_lite.paper import PAPER_MUJOCO
 from gmrl_lite.plots import (
     METHOD_COLORS,
     SMALL,
@@ -158,6 +159,68 @@ def verdicts(results: pd.DataFrame, metric: str = "max_avg_return") -> pd.DataFr
         rows.append((env, method, metric, n, difference, lo, hi, judged))
     columns = "env_id method metric n difference ci_low ci_high verdict"
     return pd.DataFrame(rows, columns=columns.split())
+
+
+def controlled_verdicts(
+    ours: pd.DataFrame, controlled: pd.DataFrame, metric: str = "max_avg_return"
+) -> pd.DataFrame:
+    """What reproduces on MuJoCo with the settings controlled (issue 20), per
+    env of `controlled`: each GM method of `ours` (every method in its own
+    settings) against WOGM there and against `controlled`'s WOGM (run with
+    GM's settings), `controlled`'s other GM runs (a variant, e.g. the mask
+    on the gradient) against that WOGM, and WOGM's level beside the paper's.
+    Figures: difference of means [95 % CI] (n seeds) and the verdict with the
+    settings controlled."""
+    envs = list(controlled.env_id.unique())
+    ours, wogm = ours[ours.env_id.isin(envs)], controlled[controlled.method == "wogm"]
+    variant = controlled[controlled.method != "wogm"]
+
+    def judged(results: pd.DataFrame) -> dict[tuple[str, str], tuple[str, str]]:
+        rows = verdicts(results, metric).itertuples()
+        return {
+            (r.env_id, r.method): (_one_seed(r.difference), ONE_SEED[1])
+            if r.n == 1
+            else (f"{_ci(r.difference, r.ci_low, r.ci_high)} (n = {r.n})", r.verdict)
+            for r in rows
+        }
+
+    own, fair = judged(ours), judged(pd.concat([ours[ours.method != "wogm"], wogm]))
+    rows = []
+    for (env, m), (text, verdict_) in fair.items():
+        paper = PAPER_MUJOCO.get(env, {})
+        said = f"{paper[m][0]} vs {paper['wogm'][0]}" if m in paper else "–"
+        got = own.get((env, m), ("not run",))[0]
+        rows.append(
+            [f"{method_names(m)} beats WOGM on {env}", said, got, text, verdict_]
+        )
+    where = {"grad": "gradient", "update": "Adam's update"}
+    placements = ", ".join(where[p] for p in sorted(set(variant.get("placement", []))))
+    for (env, m), (text, verdict_) in judged(pd.concat([variant, wogm])).items():
+        claim = f"{method_names(m)} (mask on the {placements}) beats WOGM on {env}"
+        rows.append([claim, "not in the paper", "not run", text, verdict_])
+
+    def level(r: pd.DataFrame, env: str) -> str:
+        x = r.loc[(r.env_id == env) & (r.method == "wogm"), metric].to_numpy(float)
+        return f"{_ci(iqm(x), *bootstrap_ci(x))} (n = {len(x)})" if len(x) else "–"
+
+    for env in envs:
+        mean, std = PAPER_MUJOCO.get(env, {}).get("wogm", ("–", "–"))
+        said, ours_level, gm_level = (
+            f"{mean} ± {std}",
+            level(ours, env),
+            level(wogm, env),
+        )
+        rows.append([f"WOGM's level on {env} (IQM)", said, ours_level, gm_level, "–"])
+    return pd.DataFrame(rows, columns=CONTROLLED_COLUMNS)
+
+
+CONTROLLED_COLUMNS = (
+    "claim",
+    "paper: GM vs WOGM (mean of 10 seeds)",
+    "ours, each method in its own settings",
+    "ours, WOGM with GM's settings",
+    "verdict, settings controlled",
+)
 
 
 @dataclass

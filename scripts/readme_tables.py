@@ -1,11 +1,15 @@
-"""Write the README's generated confounds tables from the committed runs.
+"""Write the README's generated tables from the committed runs.
 
     PYTHONPATH=. python scripts/readme_tables.py
 
-Replaces what lies between ``<!-- confounds tables: generated -->`` and
-``<!-- end confounds tables -->`` with the output of
-``python -m gmrl_lite study robot-cell-confounds --markdown``; the prose
-around the tables is written by hand and stays as it is.
+Replaces what lies between each pair of markers with its table; the prose
+around the tables is written by hand and stays as it is:
+- ``<!-- confounds tables: generated -->`` … ``<!-- end confounds tables -->``:
+  ``python -m gmrl_lite study robot-cell-confounds --markdown``;
+- ``<!-- mujoco reproduction: generated -->`` … ``<!-- end mujoco reproduction -->``:
+  ``gmrl_lite.results.controlled_verdicts`` of ``data/mujoco-issue/`` and
+  ``data/halfcheetah_confounds/`` (their tables: ``python -m gmrl_lite sweep
+  sweeps/halfcheetah_confounds.toml --report-only``).
 """
 
 from __future__ import annotations
@@ -14,23 +18,45 @@ import subprocess
 import sys
 from pathlib import Path
 
-BEGIN, END = "<!-- confounds tables: generated -->", "<!-- end confounds tables -->"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def confounds() -> str:
+    command = [sys.executable, "-m", "gmrl_lite", "study", "robot-cell-confounds"]
+    return subprocess.run(
+        [*command, "--markdown"], check=True, capture_output=True, text=True
+    ).stdout.strip()
+
+
+def mujoco() -> str:
+    from gmrl_lite.cell_study import md_table
+    from gmrl_lite.results import controlled_verdicts, read
+
+    ours, controlled = (
+        read(ROOT / "data/mujoco-issue")[0],
+        read(ROOT / "data/halfcheetah_confounds")[0],
+    )
+    return "\n".join(md_table(controlled_verdicts(ours, controlled)))
+
+
+TABLES = {
+    "confounds tables": confounds,
+    "mujoco reproduction": mujoco,
+}
 
 
 def main() -> int:
-    readme = Path(__file__).resolve().parents[1] / "README.md"
-    command = [sys.executable, "-m", "gmrl_lite", "study", "robot-cell-confounds"]
-    tables = subprocess.run(
-        [*command, "--markdown"], check=True, capture_output=True, text=True
-    ).stdout.strip()
-    text = readme.read_text()
-    head, rest = text.split(BEGIN)
-    _, tail = rest.split(END)
-    new = f"{head}{BEGIN}\n{tables}\n{END}{tail}"
+    readme = ROOT / "README.md"
+    text = old = readme.read_text()
+    for name, table in TABLES.items():
+        begin, end = f"<!-- {name}: generated -->", f"<!-- end {name} -->"
+        head, rest = text.split(begin)
+        _, tail = rest.split(end)
+        text = f"{head}{begin}\n{table()}\n{end}{tail}"
     tmp = readme.with_suffix(".md.tmp")
-    tmp.write_text(new)
+    tmp.write_text(text)
     tmp.replace(readme)
-    print("README.md: confounds tables", "unchanged" if new == text else "rewritten")
+    print("README.md: generated tables", "unchanged" if text == old else "rewritten")
     return 0
 
 

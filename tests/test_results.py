@@ -243,3 +243,46 @@ def test_iqm_table_of_an_aggregate_table():
         "optimality gap [95 % CI]",
     ]
     assert out.loc["WOGM"].tolist() == [50, 4, "0.90 [0.75, 0.96]", "0.39 [0.31, 0.48]"]
+
+
+def test_controlled_verdicts_judge_gm_against_wogm_in_gms_settings():
+    from gmrl_lite.results import controlled_verdicts
+
+    env, seeds = "HalfCheetah-v5", range(1, 6)
+
+    def runs(method: str, base: float, n=seeds, **extra) -> pd.DataFrame:
+        rows = [
+            {"env_id": env, "method": method, "seed": s, "max_avg_return": base + s}
+            for s in n
+        ]
+        return pd.DataFrame(rows).assign(**extra)
+
+    ours = pd.concat([runs("wogm", 100), runs("m-wgm", 200), runs("am-wgm", 200)])
+    controlled = pd.concat(
+        [
+            runs("wogm", 300, placement="update"),
+            runs("m-wgm", 50, [1], placement="grad"),
+        ]
+    )
+    t = controlled_verdicts(ours, controlled).set_index("claim")
+    m = t.loc[f"M-WGM beats WOGM on {env}"]
+    assert m["paper: GM vs WOGM (mean of 10 seeds)"] == "3744 vs 3600"
+    assert m["ours, each method in its own settings"].startswith("100 [")
+    assert m["ours, WOGM with GM's settings"].startswith("-100 [")
+    assert m["verdict, settings controlled"] == "contradicted"
+    grad = t.loc[f"M-WGM (mask on the gradient) beats WOGM on {env}"]
+    assert grad["verdict, settings controlled"] == "one seed: no verdict"
+    level = t.loc[f"WOGM's level on {env} (IQM)"]
+    assert level["paper: GM vs WOGM (mean of 10 seeds)"] == "3600 ± 1447"
+    assert level["ours, WOGM with GM's settings"].startswith("303 [")
+
+
+def test_the_readme_shows_the_committed_mujoco_reproduction():
+    from gmrl_lite.cell_study import md_table
+    from gmrl_lite.results import controlled_verdicts
+
+    ours, _ = results.read(DATA / "mujoco-issue")
+    controlled, _ = results.read(DATA / "halfcheetah_confounds")
+    lines = md_table(controlled_verdicts(ours, controlled))
+    readme = (ROOT / "README.md").read_text()
+    assert len(lines) >= 4 and all(line in readme for line in lines), lines
