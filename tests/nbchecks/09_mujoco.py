@@ -40,3 +40,4 @@ def check(records: dict) -> None:
         expected = len(read(folder)[0]) if (folder / "results.csv").exists() else 0
         assert records[key] == expected, (key, records[key], expected)
     assert abs(records["paper_percent_change_idp_am"] - 10.3) < 0.05
+    assert records["controlled_runs"] == len(read(DATA / "halfcheetah_confounds")[0])
