@@ -549,6 +549,18 @@ _LIVE_STATE = """box => {
 }"""
 
 
+EXPLORER_SOURCE = (
+    "import matplotlib.pyplot as plt\n"
+    "from gmrl_lite.widgets import lam_slider, slider_explorer\n\n"
+    "def render(lam):\n"
+    "    fig, ax = plt.subplots()\n"
+    "    ax.plot([0, 1], [0, lam])\n"
+    "    return fig\n\n"
+    "slider_explorer(render, {'lam': lam_slider(0.5)})"
+)
+"""A cell that shows a one-slider explorer (the static-site tests' page)."""
+
+
 def write_notebook(path: Path, cells: list[tuple[str, str]]) -> Path:
     """A small notebook from (kind, source) pairs; the first code cell is the parameters cell."""
     import nbformat

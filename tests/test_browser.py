@@ -40,6 +40,7 @@ import pytest
 from browser_support import (
     ARTIFACTS,
     DEFAULTS,
+    EXPLORER_SOURCE,
     ROOT,
     LabServer,
     Notebook,
@@ -321,16 +322,7 @@ SITE_NB = [
         "markdown",
         "# offline\n\n$$D = |u / W|, \\qquad M = H(D - \\lambda\\mu)$$\n\nInline $\\lambda$.",
     ),
-    (
-        "code",
-        "import matplotlib.pyplot as plt\n"
-        "from gmrl_lite.widgets import lam_slider, slider_explorer\n\n"
-        "def render(lam):\n"
-        "    fig, ax = plt.subplots()\n"
-        "    ax.plot([0, 1], [0, lam])\n"
-        "    return fig\n\n"
-        "slider_explorer(render, {'lam': lam_slider(0.5)})",
-    ),
+    ("code", EXPLORER_SOURCE),
 ]
 
 _TYPESET = """() => window.MathJax && MathJax.Hub && MathJax.Hub.queue.pending === 0

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import nbformat
 import pytest
+from browser_support import EXPLORER_SOURCE
 
 from gmrl_lite.course import (
     COURSE_MAP,
@@ -126,17 +127,7 @@ def test_a_page_shows_an_explorer_as_its_figure_with_no_widget_scripts(tmp_path:
     from gmrl_lite.course import execute, export_html
 
     nb = nbformat.v4.new_notebook()
-    nb.cells = [
-        nbformat.v4.new_code_cell(
-            "import matplotlib.pyplot as plt\n"
-            "from gmrl_lite.widgets import lam_slider, slider_explorer\n\n"
-            "def render(lam):\n"
-            "    fig, ax = plt.subplots()\n"
-            "    ax.plot([0, 1], [0, lam])\n"
-            "    return fig\n\n"
-            "slider_explorer(render, {'lam': lam_slider(0.5)})"
-        )
-    ]
+    nb.cells = [nbformat.v4.new_code_cell(EXPLORER_SOURCE)]
     source, executed = tmp_path / "explorer.ipynb", tmp_path / "executed.ipynb"
     nbformat.write(nb, str(source))
     execute(source, executed, {})
