@@ -282,12 +282,13 @@ def by_run(x: np.ndarray, S: int) -> torch.Tensor:
 
 
 def train(
-    config: A2CConfig, progress: bool | Callable[[int], None] = True
+    config: A2CConfig, progress: bool | str | Callable[[int], None] = True
 ) -> list[RunResult]:
     """Train (then test) every seed of `config.block` at once; one result per
-    seed, in block order.  `progress`: True for a tqdm bar, False for none, or
-    a callback ``progress(n)`` told of every n episodes done (training, then
-    testing, S·(episodes + test_episodes) in all), e.g. a live button's bar."""
+    seed, in block order.  `progress`: True for a tqdm bar (labelled with the
+    method and seeds; a str: that label), False for none, or a callback
+    ``progress(n)`` told of every n episodes done (training, then testing,
+    S·(episodes + test_episodes) in all), e.g. a live button's bar."""
     from gmrl_lite.envs.optimal import optimal_task_time
 
     c, seeds = config, list(config.block)
@@ -303,7 +304,8 @@ def train(
     target = env.tables.target
     obs, _ = env.reset(seed=[int(g.integers(2**63)) for g in rngs["starts"]])
     run_of = np.arange(S * n) // n  # the run of each cell
-    name = f"{c.method.upper()}, {S} seed" + "s" * (S > 1)  # the bar's label
+    name = f"{c.method.upper()}, {S} seed" + "s" * (S > 1)
+    name = progress if isinstance(progress, str) else name  # the bar's label
     log = EpisodeLog(S, target, opt, progress, S * (c.episodes + c.test_episodes), name)
     done_eps, final, count = np.zeros(S, np.int64), [None] * S, 0  # final: weights
     live, prev_done = np.ones(S * n, bool), np.zeros(S * n, bool)  # live: training

@@ -84,6 +84,7 @@ class EpisodeLog:
         self.runs, self.target, self.opt, self.chunks = runs, target, opt, []
         self.report = progress if callable(progress) else None
         quiet = not progress or self.report is not None
+        desc = desc.replace("-", "\u2011").replace(" ", "\u00a0")  # kept on one line
         self.bar = tqdm(total=total, unit="ep", disable=quiet, desc=desc)
         self.recent = np.zeros((runs, 100))  # the last 100 training successes per run
         self.updates: list[tuple] = []  # (update, episodes done, run, Σ|M∘u| per robot)

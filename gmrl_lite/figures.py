@@ -143,9 +143,14 @@ def _bars(
         v = seeds.loc[seeds.setting == name, y]
         ax.scatter(i + np.linspace(-0.2, 0.2, len(v)), v, s=12, c="k", zorder=3)
         n, total = len(v), runs.get(name, 0)
-        short = method_names(name).replace(" 3×20", "\n3×20").replace(" λ", "\nλ")
-        ticks.append(short + ("" if n == total else f"\nn={n}/{total}"))
-    turn = {"rotation": 30, "ha": "right"} if len(order) > 4 else {}  # no touching
+        ticks.append(method_names(name) + ("" if n == total else f" n={n}/{total}"))
+    # five or more: turned 30°, on one line each (broken lines would overlap);
+    # fewer: level, broken before the network and λ
+    turn = {"rotation": 30, "ha": "right"} if len(order) > 4 else {}
+    for before, after in (
+        () if turn else ((" 3×20", "\n3×20"), (" λ", "\nλ"), (" n", "\nn"))
+    ):
+        ticks = [t.replace(before, after) for t in ticks]
     ax.set_xticks(range(len(order)), ticks, fontsize=SMALL, **turn)
     ax.grid(alpha=0.3, axis="y")
     if not len(seeds):
@@ -324,7 +329,7 @@ def _outcomes(study: Study, order: Sequence[str], title: str) -> Figure:
     bins = pd.cut(share, [0, 0.05, 0.95, 2], right=False, labels=list(OUTCOMES)[::-1])
     counts = pd.crosstab(share.index.get_level_values(0), bins)
     counts = counts.reindex(index=order, columns=list(OUTCOMES), fill_value=0)
-    fig, (ax, bx) = panel_grid(2, height=4.2)
+    fig, (ax, bx) = panel_grid(2, height=5.0)
     for k, (name, color) in enumerate(OUTCOMES.items()):
         at = np.arange(len(order)) + 0.27 * (k - 1)
         bar = ax.barh(at, counts[name], 0.27, color=color, label=name)

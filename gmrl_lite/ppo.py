@@ -117,7 +117,7 @@ class Config(config.GMConfig):
     vf_coef: float = 0.5
     """value loss coefficient (the loss is SB3's mean squared error)"""
     global_clip: str = "auto"
-    """global gradient-norm clipping: auto (on for wogm, off for GM, as the paper), on, off"""
+    """global gradient-norm clipping: auto (on for WOGM, off for GM, as the paper), on, off"""
     max_grad_norm: float = 0.5
     """global gradient-norm threshold when global clipping is on"""
     adam_eps: float = 1e-5

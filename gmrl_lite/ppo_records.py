@@ -138,9 +138,11 @@ def progress_bar(cfg: Config) -> Callable[[dict], None]:
 
     def advance(row: dict) -> None:
         value = row.get("avg_return", float("nan"))
-        shown = "none yet" if not np.isfinite(value) else f"{value:.1f}"
+        shown = f"{value:.1f}" if np.isfinite(value) else "– (no episode ended)"
         bar.set_postfix_str(f"training return {shown}", refresh=False)
         bar.update()
+        if bar.n >= bar.total:
+            bar.close()  # a finished bar, drawn as finished
 
     advance.bar = bar
     return advance

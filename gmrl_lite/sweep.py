@@ -274,7 +274,10 @@ def run_sweep(
     runs, out, workers = plan(spec), spec.out, workers or os.cpu_count() or 1
     done = finished_keys(out, runs)
     todo = [r for r in runs if r.key not in done]
-    where = f"{executor} ({workers} workers)" if executor == "local" else executor
+    plural = "s" * (workers != 1)
+    where = (
+        f"{executor} ({workers} worker{plural})" if executor == "local" else executor
+    )
     print(
         f"{spec.name}: {len(runs)} runs, {len(done)} already done, "
         f"{len(todo)} to run on {where}, into {out}"

@@ -375,3 +375,11 @@ def test_bench_a2c_rejects_bad_arguments():
     with pytest.raises(SystemExit) as exit_:
         bench.main(["--repeats", "0"])
     assert exit_.value.code == 2
+
+
+def test_a_training_bar_keeps_its_label_on_one_line():
+    from gmrl_lite.cell_records import EpisodeLog
+
+    log = EpisodeLog(1, 20, None, True, 10, "M-WGM ζ=0.9")
+    assert log.bar.desc.startswith("M\u2011WGM\u00a0ζ=0.9")  # no break at - or space
+    log.bar.close()

@@ -12,10 +12,11 @@ def test_progress_bar_names_the_method_as_the_paper_does():
     bar = advance.bar
     assert bar.desc.startswith("AM-WGM CartPole-v1") and bar.total == 2
     advance({"avg_return": float("nan")})  # no episode finished yet
-    assert bar.postfix == "training return none yet" and bar.n == 1
+    assert bar.postfix == "training return – (no episode ended)" and bar.n == 1
+    assert not bar.disable  # still open
     advance({"avg_return": 21.456})
     assert bar.postfix == "training return 21.5" and bar.n == 2
-    bar.close()
+    assert bar.disable  # closed at its total: drawn as finished
 
 
 def test_config_table_names_fields_in_words_and_methods_as_the_paper():
