@@ -7,12 +7,9 @@ its figure.
 
 An explorer is displayed once and shows one figure: its display carries the
 widget view and, beside it, the first figure as a plain PNG.  JupyterLab
-draws the widget (the richer type).  The static site (`gmrl_lite.course`)
-keeps the widget state papermill stored, the Output's figure included, and
-its page draws the widget from it (with the widget manager nbconvert loads
-from unpkg.com); an export without widget state (a notebook saved from
-JupyterLab without it) shows the PNG instead.  So no plain copy of the
-default view is needed.
+draws the widget (the richer type); the static site (`gmrl_lite.course`)
+leaves the widget state out, so its pages show the PNG, offline.  So no
+plain copy of the default view is needed.
 """
 
 from __future__ import annotations
