@@ -147,10 +147,11 @@ def _bars(
     # five or more: turned 30°, on one line each (broken lines would overlap);
     # fewer: level, broken before the network and λ
     turn = {"rotation": 30, "ha": "right"} if len(order) > 4 else {}
-    for before, after in (
-        () if turn else ((" 3×20", "\n3×20"), (" λ", "\nλ"), (" n", "\nn"))
-    ):
-        ticks = [t.replace(before, after) for t in ticks]
+    if not turn:
+        ticks = [
+            t.replace(" 3×20", "\n3×20").replace(" λ", "\nλ").replace(" n=", "\nn=")
+            for t in ticks
+        ]
     ax.set_xticks(range(len(order)), ticks, fontsize=SMALL, **turn)
     ax.grid(alpha=0.3, axis="y")
     if not len(seeds):

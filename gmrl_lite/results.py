@@ -200,17 +200,17 @@ def controlled_verdicts(
         rows.append([claim, "not in the paper", "not run", text, verdict_])
 
     def level(r: pd.DataFrame, env: str) -> str:
-        x = r.loc[(r.env_id == env) & (r.method == "wogm"), metric].to_numpy(float)
-        return f"{_ci(iqm(x), *bootstrap_ci(x))} (n = {len(x)})" if len(x) else "–"
+        """WOGM's IQM [95 % CI] on `env` (`table`'s figures)."""
+        t = table(r[(r.env_id == env) & (r.method == "wogm")])
+        if t.empty:
+            return "–"
+        ci = t.iloc[0][[f"{metric}_{k}" for k in ("iqm", "ci_low", "ci_high")]]
+        return f"{_ci(*ci)} (n = {t.iloc[0].n})"
 
     for env in envs:
         mean, std = PAPER_MUJOCO.get(env, {}).get("wogm", ("–", "–"))
-        said, ours_level, gm_level = (
-            f"{mean} ± {std}",
-            level(ours, env),
-            level(wogm, env),
-        )
-        rows.append([f"WOGM's level on {env} (IQM)", said, ours_level, gm_level, "–"])
+        claim = f"WOGM's level on {env} (IQM)"
+        rows.append([claim, f"{mean} ± {std}", level(ours, env), level(wogm, env), "–"])
     return pd.DataFrame(rows, columns=CONTROLLED_COLUMNS)
 
 

@@ -32,10 +32,8 @@ def mujoco() -> str:
     from gmrl_lite.cell_study import md_table
     from gmrl_lite.results import controlled_verdicts, read
 
-    ours, controlled = (
-        read(ROOT / "data/mujoco-issue")[0],
-        read(ROOT / "data/halfcheetah_confounds")[0],
-    )
+    ours, _ = read(ROOT / "data" / "mujoco-issue")
+    controlled, _ = read(ROOT / "data" / "halfcheetah_confounds")
     return "\n".join(md_table(controlled_verdicts(ours, controlled)))
 
 
