@@ -163,10 +163,16 @@ def dress(
     grid: str = "both",
 ) -> Axes:
     """The one styling of a panel: its title at 10 pt, its x label, a light
-    grid, and `empty` written on it when it has no line."""
+    grid, and `empty` written on it when it has no line.  An x axis that
+    counts (episodes, updates, steps) gets whole-number ticks, also on a
+    run of two episodes."""
     ax.set_title(title, fontsize=10)
     if xlabel is not None:
         ax.set_xlabel(xlabel)
+        if re.search(r"episode|update|step|iteration", xlabel):
+            ax.xaxis.set_major_locator(
+                MaxNLocator(steps=[1, 2, 2.5, 5, 10], integer=True)
+            )
     ax.grid(alpha=0.3, axis=grid)
     if isinstance(formatter := ax.yaxis.get_major_formatter(), ScalarFormatter):
         formatter.set_useOffset(False)  # ticks read 2.08, not 0.001 and "+2.079"

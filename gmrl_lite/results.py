@@ -487,9 +487,16 @@ def iqm_table(
     """A study table (columns n, <metric>_iqm, <metric>_ci_low, _ci_high),
     or `stats.aggregate_table`'s (n, n_tasks, <stat>, <stat>_low, _high), as
     a student reads it: the seeds (runs, tasks), and one column per metric,
-    "IQM [low, high]", named by `LABELS`: narrow enough to fit."""
+    "IQM [low, high]", named by `LABELS`: narrow enough to fit.  Methods
+    come in the paper's order (WOGM, F-, U-, M-, AM-WGM), not the alphabet's."""
     t = pd.DataFrame(table)
     index = [index] if isinstance(index, str) else list(index)
+    if index == ["method"]:
+        order = list(METHOD_COLORS)
+        t = t.sort_values(
+            "method",
+            key=lambda s: s.map(lambda m: order.index(m) if m in order else 99),
+        )
     keys = t.set_index(index).index
     if len(index) == 1:  # a method or setting as the paper writes it (M-WGM)
         keys = pd.Index([method_names(str(k)) for k in keys], name=label(index[0]))

@@ -93,7 +93,10 @@ class SliderExplorer(widgets.VBox):
             slider.observe(lambda _: self.redraw(), names="value")
         self.status = widgets.HTML(layout=widgets.Layout(min_width="8em"))
         self.status.add_class("gm-explorer-status")
-        controls = widgets.HBox([*self.sliders.values(), self.status])
+        controls = widgets.HBox(  # a row that wraps, so no control is squeezed
+            [*self.sliders.values(), self.status],
+            layout=widgets.Layout(flex_flow="row wrap"),
+        )
         super().__init__([controls, self.output])
         self.add_class("gm-explorer")
         self.redraw()

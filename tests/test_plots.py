@@ -550,6 +550,18 @@ def test_a_one_letter_axis_reads_upright_and_ticks_carry_no_offset():
     assert ax.yaxis.get_offset_text().get_text() == ""  # no "+2.079"
 
 
+def test_a_counting_axis_ticks_whole_numbers_on_a_two_episode_run():
+    fig, (counts, other) = plt.subplots(1, 2, layout="constrained")
+    for ax, xlabel in ((counts, "training episode"), (other, "λ")):
+        ax.plot([1, 2], [0.0, 1.0])
+        plots.dress(ax, "success", xlabel)
+    fig.canvas.draw()
+    ticks = counts.get_xticks()
+    shown = ticks[(ticks >= 1) & (ticks <= 2)]
+    assert len(shown) >= 2 and np.all(shown == np.round(shown))  # no 1.5
+    assert np.any(other.get_xticks() % 1 != 0)  # a value axis keeps its fractions
+
+
 # -- the screenshot review (#21 items 4 and 6) ------------------------------------
 
 

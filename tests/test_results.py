@@ -245,6 +245,21 @@ def test_iqm_table_of_an_aggregate_table():
     assert out.loc["WOGM"].tolist() == [50, 4, "0.90 [0.75, 0.96]", "0.39 [0.31, 0.48]"]
 
 
+def test_iqm_table_lists_methods_in_the_papers_order():
+    agg = pd.DataFrame(
+        {
+            "method": ["am-wgm", "m-wgm", "wogm"],
+            "n": [5, 5, 5],
+            "iqm": [0.5, 0.4, 0.3],
+            "iqm_low": [0.4, 0.3, 0.2],
+            "iqm_high": [0.6, 0.5, 0.4],
+        }
+    )  # in groupby's alphabetical order, as aggregate_table gives it
+    out = results.iqm_table(agg, ["iqm"], digits=1)
+    assert out.index.tolist() == ["WOGM", "M-WGM", "AM-WGM"]
+    assert out.loc["AM-WGM", "IQM [95 % CI]"] == "0.5 [0.4, 0.6]"
+
+
 def test_controlled_verdicts_judge_gm_against_wogm_in_gms_settings():
     from gmrl_lite.results import controlled_verdicts
 
