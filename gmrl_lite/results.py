@@ -164,35 +164,52 @@ def verdicts(results: pd.DataFrame, metric: str = "max_avg_return") -> pd.DataFr
 def controlled_verdicts(
     ours: pd.DataFrame, controlled: pd.DataFrame, metric: str = "max_avg_return"
 ) -> pd.DataFrame:
-    """What reproduces on MuJoCo with the settings controlled (issue 20), per
-    env of `controlled`: each GM method of `ours` (every method in its own
-    settings) against WOGM there and against `controlled`'s WOGM (run with
-    GM's settings), `controlled`'s other GM runs (a variant, e.g. the mask
+    """What reproduces on MuJoCo (issue 20), one row per claim of the paper
+    (M-WGM and AM-WGM beat WOGM on each of its four envs): the paper's
+    means, ours with every method in its own settings (difference: verdict),
+    ours against `controlled`'s WOGM (run with GM's settings) and the verdict
+    with the settings controlled, "not controlled" on an env `controlled`
+    did not run.  Then `controlled`'s other GM runs (a variant, e.g. the mask
     on the gradient) against that WOGM, and WOGM's level beside the paper's.
-    Figures: difference of means [95 % CI] (n seeds) and the verdict with the
-    settings controlled."""
-    envs = list(controlled.env_id.unique())
-    ours, wogm = ours[ours.env_id.isin(envs)], controlled[controlled.method == "wogm"]
+    Figures: difference of means [95 % CI] (n seeds; the steps when not 1M)."""
+    wogm = controlled[controlled.method == "wogm"]
     variant = controlled[controlled.method != "wogm"]
+    envs = list(dict.fromkeys([*PAPER_MUJOCO, *ours.env_id, *controlled.env_id]))
+    has_steps = len(ours) and "total_timesteps" in ours
+    steps = ours.groupby("env_id").total_timesteps.max().to_dict() if has_steps else {}
+
+    def seeds(n: int, env: str) -> str:
+        """ "n = 5", and the steps when not 1M, unbroken where a table wraps."""
+        budget = steps.get(env, 1_000_000)
+        text = f"n = {n}" + (
+            "" if budget == 1_000_000 else f", {budget // 1000}k steps"
+        )
+        return text.replace(" ", "\u00a0")
 
     def judged(results: pd.DataFrame) -> dict[tuple[str, str], tuple[str, str]]:
         rows = verdicts(results, metric).itertuples()
         return {
             (r.env_id, r.method): (_one_seed(r.difference), ONE_SEED[1])
             if r.n == 1
-            else (f"{_ci(r.difference, r.ci_low, r.ci_high)} (n = {r.n})", r.verdict)
+            else (
+                f"{_ci(r.difference, r.ci_low, r.ci_high)} ({seeds(r.n, r.env_id)})",
+                r.verdict,
+            )
             for r in rows
         }
 
-    own, fair = judged(ours), judged(pd.concat([ours[ours.method != "wogm"], wogm]))
+    gm = ours[(ours.method != "wogm") & ours.env_id.isin(wogm.env_id)]
+    own, fair = judged(ours), judged(pd.concat([gm, wogm]))
     rows = []
-    for (env, m), (text, verdict_) in fair.items():
+    for env in envs:
         paper = PAPER_MUJOCO.get(env, {})
-        said = f"{paper[m][0]} vs {paper['wogm'][0]}" if m in paper else "–"
-        got = own.get((env, m), ("not run",))[0]
-        rows.append(
-            [f"{method_names(m)} beats WOGM on {env}", said, got, text, verdict_]
-        )
+        for m in [m for m in METHOD_COLORS if m != "wogm" and m in paper]:
+            said = f"{paper[m][0]} vs {paper['wogm'][0]}"
+            text, verdict_ = own.get((env, m), ("not run", None))
+            got = text if verdict_ in (None, ONE_SEED[1]) else f"{text}: {verdict_}"
+            fair_text, fair_verdict = fair.get((env, m), ("not run", "not controlled"))
+            claim = f"{method_names(m)} beats WOGM on {env}"
+            rows.append([claim, said, got, fair_text, fair_verdict])
     where = {"grad": "gradient", "update": "Adam's update"}
     placements = ", ".join(where[p] for p in sorted(set(variant.get("placement", []))))
     for (env, m), (text, verdict_) in judged(pd.concat([variant, wogm])).items():
@@ -203,9 +220,9 @@ def controlled_verdicts(
         """WOGM's IQM [95 % CI] on `env` (`table`'s figures)."""
         t = table(r[(r.env_id == env) & (r.method == "wogm")])
         if t.empty:
-            return "–"
+            return "not run"
         ci = t.iloc[0][[f"{metric}_{k}" for k in ("iqm", "ci_low", "ci_high")]]
-        return f"{_ci(*ci)} (n = {t.iloc[0].n})"
+        return f"{_ci(*ci)} ({seeds(t.iloc[0].n, env)})"
 
     for env in envs:
         mean, std = PAPER_MUJOCO.get(env, {}).get("wogm", ("–", "–"))

@@ -273,6 +273,12 @@ def test_controlled_verdicts_judge_gm_against_wogm_in_gms_settings():
         return pd.DataFrame(rows).assign(**extra)
 
     ours = pd.concat([runs("wogm", 100), runs("m-wgm", 200), runs("am-wgm", 200)])
+    ant = pd.DataFrame(
+        [{"env_id": "Ant-v5", "method": m, "seed": s, "max_avg_return": v + s}
+         for m, v in (("wogm", 10), ("m-wgm", 0)) for s in seeds]
+    )  # fmt: skip
+    ours = pd.concat([ours, ant]).assign(total_timesteps=1_000_000)
+    ours.loc[ours.env_id == "Ant-v5", "total_timesteps"] = 200_000
     controlled = pd.concat(
         [
             runs("wogm", 300, placement="update"),
@@ -280,13 +286,28 @@ def test_controlled_verdicts_judge_gm_against_wogm_in_gms_settings():
         ]
     )
     t = controlled_verdicts(ours, controlled).set_index("claim")
+    assert t.map(lambda v: "(n = " not in v).all().all()  # "n = 5" never breaks
+    t = t.map(lambda v: v.replace("\u00a0", " "))
     m = t.loc[f"M-WGM beats WOGM on {env}"]
     assert m["paper: GM vs WOGM (mean of 10 seeds)"] == "3744 vs 3600"
     assert m["ours, each method in its own settings"].startswith("100 [")
+    assert m["ours, each method in its own settings"].endswith("(n = 5): reproduced")
     assert m["ours, WOGM with GM's settings"].startswith("-100 [")
     assert m["verdict, settings controlled"] == "contradicted"
     grad = t.loc[f"M-WGM (mask on the gradient) beats WOGM on {env}"]
     assert grad["verdict, settings controlled"] == "one seed: no verdict"
+    # every claim of the paper has a row; an env without controlled runs says so
+    assert len(t.filter(like="beats WOGM on", axis=0)) == 8 + 1
+    ant_m = t.loc["M-WGM beats WOGM on Ant-v5"]
+    assert ant_m["ours, each method in its own settings"].endswith(
+        "(n = 5, 200k steps): contradicted"
+    )
+    assert ant_m["ours, WOGM with GM's settings"] == "not run"
+    assert ant_m["verdict, settings controlled"] == "not controlled"
+    assert t.loc["AM-WGM beats WOGM on Ant-v5"].iloc[:2].tolist() == [
+        "3183 vs 3151",
+        "not run",
+    ]
     level = t.loc[f"WOGM's level on {env} (IQM)"]
     assert level["paper: GM vs WOGM (mean of 10 seeds)"] == "3600 ± 1447"
     assert level["ours, WOGM with GM's settings"].startswith("303 [")
