@@ -509,11 +509,8 @@ def iqm_table(
     t = pd.DataFrame(table)
     index = [index] if isinstance(index, str) else list(index)
     if index == ["method"]:
-        order = list(METHOD_COLORS)
-        t = t.sort_values(
-            "method",
-            key=lambda s: s.map(lambda m: order.index(m) if m in order else 99),
-        )
+        rank = {m: i for i, m in enumerate(METHOD_COLORS)}  # others last, as given
+        t = t.sort_values("method", key=lambda s: s.map(rank).fillna(99), kind="stable")
     keys = t.set_index(index).index
     if len(index) == 1:  # a method or setting as the paper writes it (M-WGM)
         keys = pd.Index([method_names(str(k)) for k in keys], name=label(index[0]))
