@@ -162,17 +162,14 @@ def dress(
     empty: str | None = "no data",
     grid: str = "both",
 ) -> Axes:
-    """The one styling of a panel: its title at 10 pt, its x label, a light
-    grid, and `empty` written on it when it has no line.  An x axis that
-    counts (episodes, updates, steps) gets whole-number ticks, also on a
-    run of two episodes."""
+    """One styling per panel: a 10-pt title, the x label (whole-number ticks when
+    it counts episodes, updates, steps), a light grid, `empty` if it has no line."""
     ax.set_title(title, fontsize=10)
     if xlabel is not None:
         ax.set_xlabel(xlabel)
         if re.search(r"episode|update|step|iteration", xlabel):
-            ax.xaxis.set_major_locator(
-                MaxNLocator(steps=[1, 2, 2.5, 5, 10], integer=True)
-            )
+            whole = MaxNLocator("auto", integer=True, steps=[1, 2, 2.5, 5, 10])
+            ax.xaxis.set_major_locator(whole)  # AutoLocator's ticks, but whole
     ax.grid(alpha=0.3, axis=grid)
     if isinstance(formatter := ax.yaxis.get_major_formatter(), ScalarFormatter):
         formatter.set_useOffset(False)  # ticks read 2.08, not 0.001 and "+2.079"
@@ -281,11 +278,8 @@ def plot_mask(ax: Axes, mask: object, *, title: str | None = None) -> None:
     a = _array(mask)
     binary = a.size > 0 and np.isin(a, (0.0, 1.0)).all()
     if title is None and a.size:
-        title = (
-            f"M: {a.mean():.0%} active"
-            if binary
-            else f"$M_\\zeta$: mean {a.mean():.2f}"
-        )
+        share = f"M: {a.mean():.0%} active"
+        title = share if binary else f"$M_\\zeta$: mean {a.mean():.2f}"
     style = {"cmap": MASK_CMAP} if binary else {"cmap": "Greys"}
     bar = heatmap(
         ax, a, title=title or "M: no weights", norm=colors.Normalize(0, 1), **style

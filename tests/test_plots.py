@@ -560,6 +560,12 @@ def test_a_counting_axis_ticks_whole_numbers_on_a_two_episode_run():
     shown = ticks[(ticks >= 1) & (ticks <= 2)]
     assert len(shown) >= 2 and np.all(shown == np.round(shown))  # no 1.5
     assert np.any(other.get_xticks() % 1 != 0)  # a value axis keeps its fractions
+    fig, ax = plt.subplots(figsize=(4, 2.5))  # a panel of 08's width
+    ax.plot([10_000, 100_000], [0.0, 1.0])
+    plots.dress(ax, "evaluation return", "environment step")
+    fig.canvas.draw()
+    low, high = ax.get_xlim()
+    assert len([t for t in ax.get_xticks() if low <= t <= high]) <= 6  # not crowded
 
 
 # -- the screenshot review (#21 items 4 and 6) ------------------------------------
