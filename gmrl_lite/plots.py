@@ -6,12 +6,10 @@ legend under the panels, columns named by `LABELS` (λ, not ``lam``); a
 panel without data says so instead of raising.
 """
 
-from __future__ import annotations
-
 import math
 import re
 import textwrap
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -42,7 +40,15 @@ METHOD_COLORS = {
     "m-wgm": "tab:green",
     "am-wgm": "tab:red",
 }
-"""One colour per GM method, the same in every notebook."""
+"""One colour per GM method, the same in every notebook, in the paper's order."""
+
+
+def paper_order(methods: Iterable[object]) -> list[str]:
+    """The distinct `methods`, in the paper's order (WOGM … AM-WGM), others last."""
+    given = list(dict.fromkeys(map(str, methods)))
+    known = [m for m in METHOD_COLORS if m in given]
+    return known + [m for m in given if m not in known]
+
 
 MASK_CMAP = colors.ListedColormap(["#d9d9d9", "#1a1a1a"])
 """Mask heatmaps: light grey = 0 (masked), black = 1 (active)."""
@@ -237,10 +243,8 @@ def plot_band(
 
 def _array(x: object) -> np.ndarray:
     """A 2-D numpy array from a tensor or array (a vector becomes one row)."""
-    a = x.detach().cpu().numpy() if hasattr(x, "detach") else np.asarray(x)
-    if a.size == 0:
-        return a.reshape(0, 0)
-    return a.reshape(1, -1) if a.ndim == 1 else a.reshape(a.shape[0], -1)
+    a = np.atleast_2d(x.detach().cpu().numpy() if hasattr(x, "detach") else x)
+    return a.reshape(len(a), -1) if a.size else a.reshape(0, 0)
 
 
 def heatmap(
@@ -280,10 +284,8 @@ def plot_mask(ax: Axes, mask: object, *, title: str | None = None) -> None:
     if title is None and a.size:
         share = f"M: {a.mean():.0%} active"
         title = share if binary else f"$M_\\zeta$: mean {a.mean():.2f}"
-    style = {"cmap": MASK_CMAP} if binary else {"cmap": "Greys"}
-    bar = heatmap(
-        ax, a, title=title or "M: no weights", norm=colors.Normalize(0, 1), **style
-    )
+    kw = {"cmap": MASK_CMAP if binary else "Greys", "norm": colors.Normalize(0, 1)}
+    bar = heatmap(ax, a, title=title or "M: no weights", **kw)
     if binary and bar is not None:  # the key: two colours, two ticks
         bar.set_ticks([0.25, 0.75], labels=["0 masked", "1 active"])
 
@@ -442,9 +444,7 @@ def plot_robot_cell_training(
         median = ok.steps.rolling(**roll).median()
         axes[1].plot(ok.episode, median, label="A2C (successful episodes)")
     if len(ep):
-        axes[2].plot(
-            ep.episode, ep.reward_scara.rolling(**roll).mean(), label="_reward"
-        )
+        axes[2].plot(ep.episode, ep.reward_scara.rolling(**roll).mean())
     for line in (line for ax in axes for line in ax.lines):
         if len(line.get_xdata()) == 1:
             line.set_marker("o")  # a single point: a dot

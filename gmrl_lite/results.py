@@ -49,6 +49,7 @@ from gmrl_lite.plots import (
     min_span,
     no_data,
     panel_grid,
+    paper_order,
     plot_band,
 )
 from gmrl_lite.stats import bootstrap_ci, difference_ci, iqm, iqm_band, verdict
@@ -175,35 +176,32 @@ def controlled_verdicts(
     wogm = controlled[controlled.method == "wogm"]
     variant = controlled[controlled.method != "wogm"]
     envs = list(dict.fromkeys([*PAPER_MUJOCO, *ours.env_id, *controlled.env_id]))
-    has_steps = len(ours) and "total_timesteps" in ours
-    steps = ours.groupby("env_id").total_timesteps.max().to_dict() if has_steps else {}
+    budget = ours.get("total_timesteps", pd.Series(1_000_000, index=ours.index))
+    steps = budget.groupby(ours.env_id).max()  # env → its runs' steps
 
     def seeds(n: int, env: str) -> str:
         """ "n = 5", and the steps when not 1M, unbroken where a table wraps."""
-        budget = steps.get(env, 1_000_000)
-        text = f"n = {n}" + (
-            "" if budget == 1_000_000 else f", {budget // 1000}k steps"
-        )
+        k = int(steps.get(env, 1_000_000)) // 1000
+        text = f"n = {n}" if k == 1000 else f"n = {n}, {k}k steps"
         return text.replace(" ", "\u00a0")
 
     def judged(results: pd.DataFrame) -> dict[tuple[str, str], tuple[str, str]]:
-        rows = verdicts(results, metric).itertuples()
-        return {
-            (r.env_id, r.method): (_one_seed(r.difference), ONE_SEED[1])
-            if r.n == 1
-            else (
-                f"{_ci(r.difference, r.ci_low, r.ci_high)} ({seeds(r.n, r.env_id)})",
-                r.verdict,
-            )
-            for r in rows
-        }
+        """(env, GM method) → (its difference to WOGM in `results`, verdict)."""
+        out = {}
+        for r in verdicts(results, metric).itertuples():
+            if r.n == 1:
+                out[r.env_id, r.method] = (_one_seed(r.difference), ONE_SEED[1])
+            else:
+                ci = _ci(r.difference, r.ci_low, r.ci_high)
+                out[r.env_id, r.method] = (f"{ci} ({seeds(r.n, r.env_id)})", r.verdict)
+        return out
 
     gm = ours[(ours.method != "wogm") & ours.env_id.isin(wogm.env_id)]
     own, fair = judged(ours), judged(pd.concat([gm, wogm]))
     rows = []
     for env in envs:
         paper = PAPER_MUJOCO.get(env, {})
-        for m in [m for m in METHOD_COLORS if m != "wogm" and m in paper]:
+        for m in paper_order(m for m in paper if m != "wogm"):
             said = f"{paper[m][0]} vs {paper['wogm'][0]}"
             text, verdict_ = own.get((env, m), ("not run", None))
             got = text if verdict_ in (None, ONE_SEED[1]) else f"{text}: {verdict_}"
@@ -509,8 +507,7 @@ def iqm_table(
     t = pd.DataFrame(table)
     index = [index] if isinstance(index, str) else list(index)
     if index == ["method"]:
-        rank = {m: i for i, m in enumerate(METHOD_COLORS)}  # others last, as given
-        t = t.sort_values("method", key=lambda s: s.map(rank).fillna(99), kind="stable")
+        t = t.sort_values("method", key=lambda s: s.map(paper_order(s).index))
     keys = t.set_index(index).index
     if len(index) == 1:  # a method or setting as the paper writes it (M-WGM)
         keys = pd.Index([method_names(str(k)) for k in keys], name=label(index[0]))

@@ -95,6 +95,20 @@ def test_labels_name_the_gm_hyperparameters_in_greek():
     assert label("some_new_column") == "some new column"
 
 
+def test_methods_come_in_the_papers_order_each_once_others_last():
+    given = ["am-wgm", "sb3", "wogm", "m-wgm", "wogm", "f-wgm", "ours"]
+    assert plots.paper_order(given) == [
+        "wogm",
+        "f-wgm",
+        "m-wgm",
+        "am-wgm",
+        "sb3",
+        "ours",
+    ]
+    assert plots.paper_order(pd.Series(["u-wgm", "wogm"])) == ["wogm", "u-wgm"]
+    assert plots.paper_order([]) == []
+
+
 def test_method_ids_read_as_the_paper_writes_them():
     assert (
         method_names("m-wgm lr=0.001 vs wogm, am-wgm")
