@@ -18,7 +18,7 @@ and `write_confounds` into data/robot_cell_confounds/ its `summary.csv` and
 `table.csv`, `confounds.csv` (each controlled comparison, a − b [95 % CI] per
 figure) and `reproduction.csv` (the claims judged in our setting, in the
 paper's single cell, at equal learning rates, and with the learning rate
-controlled).
+controlled) and `views.csv` (the comparisons behind each of those verdicts).
 """
 
 from __future__ import annotations
@@ -299,6 +299,24 @@ def _agreed(verdicts: pd.Series) -> str:
     return v[0] if len(v) == 1 else "depends on the learning rate"
 
 
+def _view_runs(by: dict[str, pd.DataFrame], swap: dict[str, str]) -> dict:
+    """Each method's runs, `swap`'s setting in place of its own; {} unless all
+    five methods have runs there."""
+    runs = {m: by[swap.get(m, m)] for m in METHODS if swap.get(m, m) in by}
+    return runs if len(runs) == len(METHODS) else {}
+
+
+def view_claims(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Each comparison behind the verdicts of each view (VIEWS) that ran: the
+    view, then `compare`'s columns (a and b the methods, in the view's runs)."""
+    frames = [
+        compare(_view_runs(by, swap), COMPARISONS).assign(view=name)
+        for name, swap in VIEWS.items()
+    ]
+    table = pd.concat(frames, ignore_index=True)
+    return table[["view", *table.columns.drop("view")]]
+
+
 def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
     """Per claim of the paper: what it says, our verdict in the study's setting
     (16 cells per update, exploring starts, GM at twice WOGM's learning rate),
@@ -310,8 +328,7 @@ def controlled_reproduction(by: dict[str, pd.DataFrame]) -> pd.DataFrame:
     table = pd.DataFrame({"paper": ours.index.map(PAPER_SAYS), "ours": ours.cell})
     equal_rates = pd.DataFrame(index=ours.index)
     for name, swap in VIEWS.items():
-        runs = {m: by[swap.get(m, m)] for m in METHODS if swap.get(m, m) in by}
-        seen = _judged(runs if len(runs) == len(METHODS) else {})
+        seen = _judged(_view_runs(by, swap))
         table[name] = seen.cell.where(seen.comparisons > 0, "not run")
         if name in LR_CONTROLLED:
             equal_rates[name] = seen.verdict.where(seen.comparisons > 0)
@@ -333,12 +350,14 @@ def all_runs() -> dict[str, pd.DataFrame]:
 
 
 def write_confounds() -> pd.DataFrame:
-    """(Re)write CONFOUNDS_OUT's summary.csv, table.csv, confounds.csv and
-    reproduction.csv (the claims with the learning rate controlled)."""
+    """(Re)write CONFOUNDS_OUT's summary.csv, table.csv, confounds.csv,
+    reproduction.csv (the claims with the learning rate controlled) and
+    views.csv (the comparisons behind its verdicts)."""
     summary, _ = _summarise(CONFOUNDS_OUT, 5000)
     by = all_runs()
     write_table(CONFOUNDS_OUT / "confounds.csv", confounds(by))
     write_table(CONFOUNDS_OUT / "reproduction.csv", controlled_reproduction(by))
+    write_table(CONFOUNDS_OUT / "views.csv", view_claims(by))
     return summary
 
 
@@ -374,23 +393,34 @@ def markdown(root: Path = DEFAULT_OUT) -> str:
     for name, head, d in TABLE_FIGURES:
         cols = zip(*(t[f"{name}_{k}"] for k in ("iqm", "lo", "hi")), strict=True)
         table[head] = [f"{m:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]" for m, lo, hi in cols]
-    found, rows = pd.read_csv(root / "claims.csv").set_index("claim"), []
-    for r in pd.read_csv(root / "reproduction.csv").itertuples():
+    claims = claims_markdown(pd.read_csv(root / "claims.csv"))
+    return "\n".join([*md_table(table), "", *claims]) + "\n"
+
+
+def claims_markdown(claims: pd.DataFrame) -> list[str]:
+    """A markdown table of the paper's claims judged from `claims` (`compare`'s
+    rows): per claim tested, the comparisons that hold, the verdict and each
+    comparison's figures."""
+    found, rows = claims.set_index("claim"), []
+    for r in reproduction(claims).itertuples():
         parts = [found.loc[p] for p in dict(REPRODUCTION)[r.claim] if p in found.index]
         evidence = "; ".join(
             f"{f.a} vs {f.b}, {f.figure}: {_difference(f)}" for f in parts
         )
-        rows.append(
-            [r.claim, f"{r.held} of {r.comparisons}", f"**{r.verdict}**", evidence]
-        )
-    head = [
-        "the paper's claim",
-        "comparisons that hold",
-        "verdict",
-        "our figures: ours − other [95 % CI]",
-    ]
-    claim_table = pd.DataFrame(rows, columns=head)
-    return "\n".join([*md_table(table), "", *md_table(claim_table)]) + "\n"
+        if parts:
+            held = f"{r.held} of {r.comparisons}"
+            rows.append([r.claim, held, f"**{r.verdict}**", evidence])
+    head = "the paper's claim|comparisons that hold|verdict|our figures: ours − other [95 % CI]"
+    return md_table(pd.DataFrame(rows, columns=head.split("|")))
+
+
+def views_markdown(views: pd.DataFrame) -> str:
+    """Per view that ran (views.csv's rows), its name in bold and the claims
+    table behind its verdicts."""
+    lines = []
+    for name, claims in views.groupby("view", sort=False):
+        lines += [f"**{name}**", "", *claims_markdown(claims.drop(columns="view")), ""]
+    return "\n".join(lines)
 
 
 def confounds_table() -> pd.DataFrame:
@@ -414,7 +444,8 @@ def confounds_markdown() -> str:
     """The README's tables of the confounds: the paper's claims with the
     learning rate controlled, and each controlled comparison (a − b [CI])."""
     lines = md_table(pd.read_csv(CONFOUNDS_OUT / "reproduction.csv"))
-    return "\n".join([*lines, "", *md_table(confounds_table())]) + "\n"
+    views = views_markdown(pd.read_csv(CONFOUNDS_OUT / "views.csv"))
+    return "\n".join([*lines, "", *md_table(confounds_table()), "", views])
 
 
 STUDIES = {  # name: (spec, write the report, the README's tables)

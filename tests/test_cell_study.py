@@ -221,6 +221,34 @@ def test_controlled_verdicts_judge_each_claim_at_equal_learning_rates():
                                    "every method at lr 2e-3", "GM at half its learning rate"}  # fmt: skip
 
 
+def test_each_views_verdict_comes_with_the_comparisons_behind_it():
+    """views.csv (and --markdown's last tables) give, per view of VIEWS, each
+    comparison behind its verdicts: in the single cell M-WGM's task time
+    beats F-WGM's only, and AM-WGM collects less than M-WGM."""
+    from gmrl_lite.cell_study import METHODS, VIEWS, view_claims, views_markdown
+
+    cell = {m: f"{m} cells=1 start=empty" for m in METHODS}
+    means = {m: 1000.0 for m in METHODS} | {cell[m]: 1000.0 for m in METHODS}
+    runs = _runs(means | {cell["f-wgm"]: 1100.0})  # F-WGM's task time longer
+    runs[cell["am-wgm"]]["test_reward_scara"] -= 100  # AM-WGM collects less
+    claims = view_claims(runs)
+    assert set(claims.view) == {"the paper's single cell"}  # equal rates: not run
+    one = claims.set_index(["claim", "figure"])
+    time = one.xs("test_task_time_median", level="figure")
+    time = time[time.a == "m-wgm"].set_index("b")
+    assert time.loc["f-wgm", "verdict"] == "reproduced"  # 1000 < 1100
+    assert (time.drop("f-wgm").verdict != "reproduced").all()
+    most = one.xs("test_reward_scara", level="figure")
+    most = most[(most.a == "am-wgm") & (most.b == "m-wgm")].iloc[0]
+    assert most.verdict == "contradicted" and most.difference == pytest.approx(-100)
+
+    text = views_markdown(claims)
+    assert "**the paper's single cell**" in text and "every method at lr" not in text
+    row = next(line for line in text.splitlines() if "best task time" in line)
+    assert "| 1 of 4 | **partly** |" in row and "m-wgm vs f-wgm" in row
+    assert list(VIEWS)[0] == "the paper's single cell"
+
+
 def test_the_readme_shows_the_committed_confounds():
     """The README's confounds tables are what `study robot-cell-confounds
     --markdown` renders from data/robot_cell_confounds, line for line."""
