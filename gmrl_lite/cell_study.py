@@ -426,9 +426,13 @@ def views_markdown(views: pd.DataFrame) -> str:
 def confounds_table() -> pd.DataFrame:
     """Each controlled comparison as a row: the question, settings a and b
     (their seeds in brackets), and per figure a − b [95 % CI] with the side
-    the CI favours."""
+    the CI favours and P, the probability that a run of a does better than
+    one of b."""
     pairs = pd.read_csv(CONFOUNDS_OUT / "confounds.csv")
-    pairs["text"] = [f"{_difference(r)} {r.verdict}" for r in pairs.itertuples()]
+    pairs["text"] = [
+        f"{_difference(r)} {r.verdict} (P = {r.p_improvement:.2f})"
+        for r in pairs.itertuples()
+    ]
     seeds = {k: len(g) for k, g in all_runs().items()}
     headers = {figure: header for figure, header, _ in TABLE_FIGURES}
     rows = []

@@ -249,6 +249,17 @@ def test_each_views_verdict_comes_with_the_comparisons_behind_it():
     assert list(VIEWS)[0] == "the paper's single cell"
 
 
+def test_the_confounds_table_gives_each_comparisons_probability_of_improvement():
+    from gmrl_lite.cell_study import CONFOUNDS_OUT, confounds_table
+
+    pairs = pd.read_csv(CONFOUNDS_OUT / "confounds.csv")
+    first = pairs[pairs.figure == "converged"].iloc[0]
+    row = confounds_table().iloc[0]
+    assert (row.question, row.a.split(" (")[0]) == (first.question, first.a)
+    cell = row["converged (episode)"]
+    assert cell.endswith(f"{first.verdict} (P = {first.p_improvement:.2f})"), cell
+
+
 def test_the_readme_shows_the_committed_confounds():
     """The README's confounds tables are what `study robot-cell-confounds
     --markdown` renders from data/robot_cell_confounds, line for line."""
