@@ -9,7 +9,11 @@ around the tables is written by hand and stays as it is:
 - ``<!-- mujoco reproduction: generated -->`` … ``<!-- end mujoco reproduction -->``:
   ``gmrl_lite.results.controlled_verdicts`` of ``data/mujoco-issue/`` and
   ``data/halfcheetah_confounds/`` (their tables: ``python -m gmrl_lite sweep
-  sweeps/halfcheetah_confounds.toml --report-only``).
+  sweeps/halfcheetah_confounds.toml --report-only``);
+- ``<!-- sb3 level: generated -->`` … ``<!-- end sb3 level -->``:
+  ``gmrl_lite.bench.ppo.level_table`` of ``data/halfcheetah_sb3/`` (its runs:
+  ``python -m gmrl_lite bench ppo --sets halfcheetah --seeds 3 --steps 1000000
+  --out data/halfcheetah_sb3``).
 """
 
 from __future__ import annotations
@@ -37,9 +41,20 @@ def mujoco() -> str:
     return "\n".join(md_table(controlled_verdicts(ours, controlled)))
 
 
+def sb3_level() -> str:
+    import pandas as pd
+
+    from gmrl_lite.bench.ppo import level_table
+    from gmrl_lite.cell_study import md_table
+
+    results = pd.read_csv(ROOT / "data" / "halfcheetah_sb3" / "results.csv")
+    return "\n".join(md_table(level_table(results)))
+
+
 TABLES = {
     "confounds tables": confounds,
     "mujoco reproduction": mujoco,
+    "sb3 level": sb3_level,
 }
 
 

@@ -56,3 +56,40 @@ def test_bench_ppo_out_keeps_each_seed_and_a_rerun_skips_it(
     monkeypatch.setattr(bench, "run_sb3", no_training)
     assert bench.main(args) == 0
     assert capsys.readouterr().out.strip().splitlines() == first
+
+
+def _bench_rows(returns: dict[str, list[float]]) -> list[dict]:
+    """`--out` rows of HalfCheetah, seeds 1.., one per implementation and seed."""
+    return [
+        dict(set="halfcheetah", seed=s + 1, implementation=k, final_eval_return=v)
+        for k, values in returns.items()
+        for s, v in enumerate(values)
+    ]
+
+
+def test_the_level_table_places_our_ppo_beside_sb3s():
+    import pandas as pd
+
+    from gmrl_lite.bench.ppo import level_table
+
+    rows = _bench_rows(
+        {
+            "ours": [1700, 1800, 1900],
+            "sb3": [2900, 3000, 3100],
+            "ours m-wgm": [2950, 3000, 3050],
+        }
+    )
+    t = level_table(pd.DataFrame(rows)).set_index("implementation")
+    assert t.index.tolist() == ["our PPO", "SB3's PPO", "our PPO, M-WGM"]
+    t.index = ["ours", "sb3", "ours m-wgm"]
+    assert t.loc["ours", "seeds"] == 3
+    assert t.loc["ours", "final evaluation return"].startswith("1800 [")
+    assert t.loc["ours", "− SB3's"].startswith("-1200 [")
+    assert t.loc["ours", "side"] == "lower than SB3's"
+    assert t.loc["ours m-wgm", "side"] == "no difference shown"
+    assert t.loc["sb3", "side"] == "–"
+
+    one = level_table(pd.DataFrame(_bench_rows({"ours": [1784.1], "sb3": [1918.4]})))
+    assert one.iloc[0]["final evaluation return"] == "1784 (one seed: no CI)"
+    assert one.iloc[0]["− SB3's"] == "-134 (one seed: no CI)"
+    assert one.iloc[0]["side"] == "one seed: no verdict"

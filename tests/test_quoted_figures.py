@@ -1,6 +1,7 @@
-"""The figures the prose quotes are the committed data's: every "d [low, high]"
+"""The README's figures are the committed data's.  Its generated tables are
+what `scripts/readme_tables.py` writes now, and every "d [low, high]"
 in the README's text and the notebooks' markdown is a figure of one of the
-README's generated tables (as rounded in the quote, either sign: "1988 [1484,
+README's tables (as rounded in the quote, either sign: "1988 [1484,
 2423] episodes earlier" quotes −1988 [−2423, −1484]), unless it says when it
 was ("… at 10 seeds").  And the count of finished confound runs the prose
 quotes is the committed one.  So a table that moves as runs come in cannot
@@ -89,3 +90,21 @@ def test_the_quoted_count_of_finished_confound_runs_is_the_committed_one():
     }
     assert quoted["README.md"] and quoted["07_network_size.ipynb"]
     assert {n for counts in quoted.values() for n in counts} == {runs}
+
+
+def test_the_readmes_generated_tables_are_the_committed_datas():
+    """Each table between a pair of markers is what `scripts/readme_tables.py`
+    writes from the committed data now."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "readme_tables", ROOT / "scripts" / "readme_tables.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    for name, table in module.TABLES.items():
+        shown = README.split(f"<!-- {name}: generated -->\n")[1]
+        shown = shown.split(f"\n<!-- end {name} -->")[0]
+        assert shown == table(), (
+            f"README's {name!r} is not the data's: rerun the script"
+        )

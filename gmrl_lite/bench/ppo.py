@@ -23,12 +23,15 @@ import statistics
 import time
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from gmrl_lite import ppo
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 say = partial(print, flush=True)  # a line per run as it ends, also into a pipe
 SETS = {
@@ -37,6 +40,9 @@ SETS = {
     "halfcheetah": ("HalfCheetah-v5", "sb3-mujoco"),  # only when asked for
 }
 IMPLEMENTATIONS = ("ours", "sb3", "ours m-wgm")  # with --out: a row each, per seed
+NAMES = dict(
+    zip(IMPLEMENTATIONS, ("our PPO", "SB3's PPO", "our PPO, M-WGM"), strict=True)
+)
 
 
 def sb3_kwargs(cfg: ppo.Config) -> dict[str, Any]:
@@ -153,6 +159,39 @@ def compare(name: str, seeds: int, steps: int, out: Path | None = None) -> float
         f"{'no worse' if p >= 0.05 else 'WORSE'}), gm_overhead {overhead:+.1%}"
     )
     return ratio
+
+
+def level_table(
+    results: pd.DataFrame, metric: str = "final_eval_return"
+) -> pd.DataFrame:
+    """Where our PPO stands beside SB3's (issue 20), from an ``--out``
+    results table: per implementation the seeds, the mean final evaluation
+    return [95 % bootstrap CI], and its difference to SB3's [CI] with the
+    side the CI favours (one seed: no CI, no verdict)."""
+    import pandas as pd
+
+    from gmrl_lite.results import ONE_SEED
+    from gmrl_lite.stats import bootstrap_ci, difference_ci, verdict
+
+    def figure(point: float, low: float, high: float, n: int) -> str:
+        return f"{point:.0f} " + (
+            f"[{low:.0f}, {high:.0f}]" if n > 1 else f"({ONE_SEED[0]})"
+        )
+
+    side = {"reproduced": "higher than SB3's", "contradicted": "lower than SB3's"}
+    of = {k: g[metric].to_numpy(float) for k, g in results.groupby("implementation")}
+    rows = []
+    for name in (k for k in IMPLEMENTATIONS if k in of):
+        x, sb3, n = of[name], of.get("sb3", np.array([])), len(of[name])
+        row = [NAMES[name], n, figure(x.mean(), *bootstrap_ci(x, "mean"), n), "–", "–"]
+        if name != "sb3" and len(sb3):
+            low, high = difference_ci(x, sb3)
+            row[3] = figure(x.mean() - sb3.mean(), low, high, min(n, len(sb3)))
+            judged = verdict(low, high) if min(n, len(sb3)) > 1 else None
+            row[4] = side.get(judged, "no difference shown") if judged else ONE_SEED[1]
+        rows.append(row)
+    columns = ["implementation", "seeds", "final evaluation return", "− SB3's", "side"]
+    return pd.DataFrame(rows, columns=columns)
 
 
 def main(argv: list[str] | None = None) -> int:
