@@ -1,14 +1,15 @@
 """The README's figures are the committed data's.  Its generated tables are
-what `scripts/readme_tables.py` writes now, and every "d [low, high]"
-in the README's text and the notebooks' markdown is a figure of one of the
-README's tables (as rounded in the quote, either sign: "1988 [1484,
-2423] episodes earlier" quotes −1988 [−2423, −1484]), unless it says when it
-was ("… at 10 seeds").  And the count of finished confound runs the prose
-quotes is the committed one.  So a table that moves as runs come in cannot
-leave the words behind."""
+what `scripts/readme_tables.py` writes now, and every "d [low, high]" in the
+README's text and the notebooks' markdown is a figure of one of the README's
+tables (as rounded in the quote, either sign: "1988 [1484, 2423] episodes
+earlier" quotes −1988 [−2423, −1484]), unless it says when it was ("… at 10
+seeds").  And the count of finished confound runs the prose quotes is the
+committed one.  So a table that moves as runs come in cannot leave the words
+behind (`scripts/update_quotes.py` brings them up to date)."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import re
 from pathlib import Path
@@ -16,39 +17,19 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-NUMBER = r"[−-]?\d[\d.]*"
-FIGURE = re.compile(rf"({NUMBER}) \[({NUMBER}), ({NUMBER})\](?! at \d+ seeds)")
 README = (ROOT / "README.md").read_text()
 
 
-def figures(text: str) -> list[tuple[str, str, str]]:
-    """Each "d [low, high]" of `text`, as written (− or -)."""
-    return [
-        tuple(s.replace("−", "-") for s in m.groups()) for m in FIGURE.finditer(text)
-    ]
+def script(name: str):
+    """A module of scripts/, loaded from its file."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def rounded_as(value: float, quoted: str) -> bool:
-    """`quoted` is `value` rounded to `quoted`'s decimals (9.67 as "10")."""
-    decimals = len(quoted.split(".")[1]) if "." in quoted else 0
-    return abs(value - float(quoted)) <= 0.5001 * 10**-decimals
-
-
-def in_tables(quote: tuple[str, str, str], tables: list[tuple[str, str, str]]) -> bool:
-    d, low, high = quote
-    for row in tables:
-        t = [float(v) for v in row]
-        for value in (t, [-t[0], -t[2], -t[1]]):  # as in the table, or negated
-            if all(rounded_as(v, q) for v, q in zip(value, quote, strict=True)):
-                return True
-    return False
-
-
-def prose(text: str) -> str:
-    """`text` without its table rows, its lines joined (a quote may wrap)."""
-    return " ".join(
-        line.strip() for line in text.splitlines() if not line.startswith("|")
-    )
+quotes = script("update_quotes")
+TABLES = list(quotes.table_cells(README).values())
 
 
 def markdown_of(notebook: Path) -> str:
@@ -58,34 +39,38 @@ def markdown_of(notebook: Path) -> str:
     )
 
 
-TABLES = [
-    f for line in README.splitlines() if line.startswith("|") for f in figures(line)
-]
-TEXTS = {"README.md": prose(README)} | {
-    p.name: prose(markdown_of(p)) for p in sorted((ROOT / "notebooks").glob("*.ipynb"))
+TEXTS = {"README.md": README} | {
+    p.name: markdown_of(p) for p in sorted((ROOT / "notebooks").glob("*.ipynb"))
 }
 
 
-def test_the_check_finds_a_stale_figure_and_passes_a_rounded_or_dated_one():
-    tables = [("-1988", "-2423", "-1484"), ("0.827", "0.571", "1.09")]
-    assert in_tables(("1988", "1484", "2423"), tables)  # negated
-    assert in_tables(("0.83", "0.57", "1.09"), tables)  # rounded
-    assert not in_tables(("1988", "1484", "2500"), tables)  # stale
-    assert not figures("−1713 [−2417, −888] at 10 seeds")  # dated
-    assert figures(prose("from 731 [362,\n  1062]")) == [("731", "362", "1062")]
+def test_a_quote_is_found_rounded_negated_wrapped_or_dated():
+    tables = [(-1988.0, -2423.0, -1484.0), (0.827, 0.571, 1.09)]
+    assert quotes.stale("1988 [1484, 2423] earlier; 0.83 [0.57, 1.09]", tables) == []
+    assert quotes.stale("by 1988\n  [1484, 2500]", tables) == ["1988\n  [1484, 2500]"]
+    assert quotes.stale("−1713 [−2417, −888] at 10 seeds", tables) == []
+    assert quotes.stale("| row | 1 [2, 3] |\n", tables) == []  # a table's own
+
+
+def test_update_writes_the_cells_new_figure_as_the_quote_wrote_the_old():
+    old = "**t**\n\n| q | a (10) | x |\n| --- | --- | --- |\n| lr | f (10) | -731 [-1062, -362] |\n"
+    new = old.replace("(10)", "(20)").replace("-731 [-1062, -362]", "-754 [-1065, 12]")
+    text = "converges 731 [362,\n  1062] later; 9.9 [1, 2]"
+    out = quotes.update(text, quotes.table_cells(old), quotes.table_cells(new), "t")
+    assert out == "converges 754 [−12,\n  1065] later; 9.9 [1, 2]"  # 9.9: not placed
 
 
 @pytest.mark.parametrize("name", list(TEXTS))
-def test_every_quoted_figure_is_in_a_generated_table(name: str):
+def test_every_quoted_figure_is_in_a_readme_table(name: str):
     assert len(TABLES) > 100
-    stale = [q for q in figures(TEXTS[name]) if not in_tables(q, TABLES)]
+    stale = quotes.stale(TEXTS[name], TABLES)
     assert stale == [], f"{name} quotes figures no README table has: {stale}"
 
 
 def test_the_quoted_count_of_finished_confound_runs_is_the_committed_one():
     runs = len(list((ROOT / "data" / "robot_cell_confounds" / "runs").glob("*.json")))
     quoted = {
-        name: [int(n) for n in re.findall(r"(\d+) of 750", text)]
+        name: [int(n) for n in re.findall(r"(\d+) of 750", " ".join(text.split()))]
         for name, text in TEXTS.items()
     }
     assert quoted["README.md"] and quoted["07_network_size.ipynb"]
@@ -95,14 +80,7 @@ def test_the_quoted_count_of_finished_confound_runs_is_the_committed_one():
 def test_the_readmes_generated_tables_are_the_committed_datas():
     """Each table between a pair of markers is what `scripts/readme_tables.py`
     writes from the committed data now."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "readme_tables", ROOT / "scripts" / "readme_tables.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    for name, table in module.TABLES.items():
+    for name, table in script("readme_tables").TABLES.items():
         shown = README.split(f"<!-- {name}: generated -->\n")[1]
         shown = shown.split(f"\n<!-- end {name} -->")[0]
         assert shown == table(), (
