@@ -89,6 +89,11 @@ def test_the_level_table_places_our_ppo_beside_sb3s():
     assert t.loc["ours m-wgm", "side"] == "no difference shown"
     assert t.loc["sb3", "side"] == "–"
 
+    two = {"ours": [1700, 1800], "sb3": [3000, 3100]}
+    two = level_table(pd.DataFrame(_bench_rows(two))).iloc[0]
+    assert two["− SB3's"] == "-1300 [-1400, -1200]"
+    assert two["side"] == "under 3 seeds: no verdict"
+
     one = level_table(pd.DataFrame(_bench_rows({"ours": [1784.1], "sb3": [1918.4]})))
     assert one.iloc[0]["final evaluation return"] == "1784 (one seed: no CI)"
     assert one.iloc[0]["− SB3's"] == "-134 (one seed: no CI)"

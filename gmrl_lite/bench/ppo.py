@@ -167,7 +167,8 @@ def level_table(
     """Where our PPO stands beside SB3's (issue 20), from an ``--out``
     results table: per implementation the seeds, the mean final evaluation
     return [95 % bootstrap CI], and its difference to SB3's [CI] with the
-    side the CI favours (one seed: no CI, no verdict)."""
+    side the CI favours: a side only from the 3 seeds the issue plans on each
+    (a bootstrap over two seeds has almost no resamples), no CI from one."""
     import pandas as pd
 
     from gmrl_lite.results import ONE_SEED
@@ -187,8 +188,14 @@ def level_table(
         if name != "sb3" and len(sb3):
             low, high = difference_ci(x, sb3)
             row[3] = figure(x.mean() - sb3.mean(), low, high, min(n, len(sb3)))
-            judged = verdict(low, high) if min(n, len(sb3)) > 1 else None
-            row[4] = side.get(judged, "no difference shown") if judged else ONE_SEED[1]
+            if min(n, len(sb3)) >= 3:
+                row[4] = side.get(verdict(low, high), "no difference shown")
+            else:
+                row[4] = (
+                    ONE_SEED[1]
+                    if min(n, len(sb3)) == 1
+                    else "under 3 seeds: no verdict"
+                )
         rows.append(row)
     columns = ["implementation", "seeds", "final evaluation return", "− SB3's", "side"]
     return pd.DataFrame(rows, columns=columns)
