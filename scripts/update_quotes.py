@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import re
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 
 NUMBER = r"[−-]?\d[\d.]*"
@@ -31,10 +32,13 @@ def number(text: str) -> float:
     return float(text.replace("−", "-"))
 
 
+def decimals(quoted: str) -> int:
+    return len(quoted.split(".")[1]) if "." in quoted else 0
+
+
 def rounded_as(value: float, quoted: str) -> bool:
     """`quoted` is `value` rounded to `quoted`'s decimals (9.67 as "10")."""
-    decimals = len(quoted.split(".")[1]) if "." in quoted else 0
-    return abs(value - number(quoted)) <= 0.5001 * 10**-decimals
+    return abs(value - number(quoted)) <= 0.5001 * 10 ** -decimals(quoted)
 
 
 def negated(t: Figure) -> Figure:
@@ -80,10 +84,14 @@ def prose_quotes(text: str) -> list[re.Match]:
     return [m for m in found if not any(a <= m.start() < b for a, b in rows)]
 
 
+def known(m: re.Match, figures: Iterable[Figure]) -> bool:
+    """Whether the quote `m` is one of `figures` (as rounded, either sign)."""
+    return any(quotes(t, m.groups()) for t in figures)
+
+
 def stale(text: str, tables: list[Figure]) -> list[str]:
     """The quotes of `text` that no figure of `tables` is."""
-    found = prose_quotes(text)
-    return [m.group(0) for m in found if not any(quotes(t, m.groups()) for t in tables)]
+    return [m.group(0) for m in prose_quotes(text) if not known(m, tables)]
 
 
 def update(text: str, old: dict, new: dict, where: str) -> str:
@@ -91,7 +99,7 @@ def update(text: str, old: dict, new: dict, where: str) -> str:
     cell's `new` figure."""
     pieces, last = [], 0
     for m in prose_quotes(text):
-        if any(quotes(t, m.groups()) for t in new.values()):
+        if known(m, new.values()):
             continue
         hit = next(
             (
@@ -110,8 +118,8 @@ def update(text: str, old: dict, new: dict, where: str) -> str:
         raw = out = m.group(0)
         for i in (3, 2, 1):  # from the right, so the spans stay valid
             a, b = m.start(i) - m.start(), m.end(i) - m.start()
-            decimals = len(m.group(i).split(".")[1]) if "." in m.group(i) else 0
-            out = out[:a] + f"{value[i - 1]:.{decimals}f}".replace("-", minus) + out[b:]
+            text_i = f"{value[i - 1]:.{decimals(m.group(i))}f}".replace("-", minus)
+            out = out[:a] + text_i + out[b:]
         pieces += [text[last : m.start()], out]
         last = m.end()
         print(f"{where}: {raw!r} -> {out!r}  [{key[1]}, column {key[2]}]")
@@ -123,8 +131,9 @@ def main(argv: list[str]) -> int:
 
     old = table_cells(Path(argv[0]).read_text())
     readme = Path("README.md")
-    new = table_cells(readme.read_text())
-    readme.write_text(update(readme.read_text(), old, new, "README.md"))
+    text = readme.read_text()
+    new = table_cells(text)
+    readme.write_text(update(text, old, new, "README.md"))
     for name in argv[1:]:
         nb = nbformat.read(name, 4)
         for cell in (c for c in nb.cells if c.cell_type == "markdown"):

@@ -171,13 +171,11 @@ def level_table(
     (a bootstrap over two seeds has almost no resamples), no CI from one."""
     import pandas as pd
 
-    from gmrl_lite.results import ONE_SEED
+    from gmrl_lite.results import ONE_SEED, _ci, _one_seed
     from gmrl_lite.stats import bootstrap_ci, difference_ci, verdict
 
     def figure(point: float, low: float, high: float, n: int) -> str:
-        return f"{point:.0f} " + (
-            f"[{low:.0f}, {high:.0f}]" if n > 1 else f"({ONE_SEED[0]})"
-        )
+        return _ci(point, low, high) if n > 1 else _one_seed(point)
 
     side = {"reproduced": "higher than SB3's", "contradicted": "lower than SB3's"}
     of = {k: g[metric].to_numpy(float) for k, g in results.groupby("implementation")}
@@ -186,16 +184,12 @@ def level_table(
         x, sb3, n = of[name], of.get("sb3", np.array([])), len(of[name])
         row = [NAMES[name], n, figure(x.mean(), *bootstrap_ci(x, "mean"), n), "–", "–"]
         if name != "sb3" and len(sb3):
-            low, high = difference_ci(x, sb3)
-            row[3] = figure(x.mean() - sb3.mean(), low, high, min(n, len(sb3)))
-            if min(n, len(sb3)) >= 3:
+            (low, high), both = difference_ci(x, sb3), min(n, len(sb3))
+            row[3] = figure(x.mean() - sb3.mean(), low, high, both)
+            if both >= 3:
                 row[4] = side.get(verdict(low, high), "no difference shown")
             else:
-                row[4] = (
-                    ONE_SEED[1]
-                    if min(n, len(sb3)) == 1
-                    else "under 3 seeds: no verdict"
-                )
+                row[4] = ONE_SEED[1] if both == 1 else "under 3 seeds: no verdict"
         rows.append(row)
     columns = ["implementation", "seeds", "final evaluation return", "− SB3's", "side"]
     return pd.DataFrame(rows, columns=columns)
