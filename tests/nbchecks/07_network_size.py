@@ -49,3 +49,11 @@ def check(records: dict) -> None:
         "not controlled",
         "depends on the learning rate",
     }
+    # the comparisons behind each view's verdicts: the same ones in each view
+    views = records["views"]
+    assert set(views) == {
+        "the paper's single cell",
+        "every method at lr 1e-3",
+        "every method at lr 2e-3",
+    }
+    assert len(set(views.values())) == 1 and min(views.values()) > 0
