@@ -8,8 +8,8 @@ A quote is a "d [low, high]" in the README's text or a notebook's markdown.
 One that no current table has is found among OLD's tables (as rounded in
 the quote, either sign); the same cell of the current README (same table,
 same row by its label cells without seed counts, same column, same place in
-the cell) gives its new figure, written with the quote's decimals, sign and
-minus sign.  Prints each change and each quote it cannot place.  The words
+the cell) gives its new figure, written with the quote's decimals (or the
+cell's, if fewer: "5.12" becoming "−33", not "−33.00"), sign and minus sign.  Prints each change and each quote it cannot place.  The words
 around a figure are not touched: read each change, since a CI that now
 excludes zero may need "no different" to become "earlier".
 """
@@ -118,7 +118,9 @@ def update(text: str, old: dict, new: dict, where: str) -> str:
         raw = out = m.group(0)
         for i in (3, 2, 1):  # from the right, so the spans stay valid
             a, b = m.start(i) - m.start(), m.end(i) - m.start()
-            text_i = f"{value[i - 1]:.{decimals(m.group(i))}f}".replace("-", minus)
+            v = value[i - 1]
+            places = min(decimals(m.group(i)), decimals(f"{v:g}"))
+            text_i = f"{v:.{places}f}".replace("-", minus)
             out = out[:a] + text_i + out[b:]
         pieces += [text[last : m.start()], out]
         last = m.end()

@@ -60,6 +60,14 @@ def test_update_writes_the_cells_new_figure_as_the_quote_wrote_the_old():
     assert out == "converges 754 [−12,\n  1065] later; 9.9 [1, 2]"  # 9.9: not placed
 
 
+def test_update_rounds_a_figure_no_finer_than_its_new_cell():
+    old = "**t**\n\n| q | a (10) | x |\n| --- | --- | --- |\n| lr | f (10) | 15 [5.12, 25] |\n"
+    new = old.replace("(10)", "(20)").replace("15 [5.12, 25]", "-0.876 [-33, 19]")
+    text = "collects more (15 [5.12, 25])"
+    out = quotes.update(text, quotes.table_cells(old), quotes.table_cells(new), "t")
+    assert out == "collects more (−1 [−33, 19])"  # not "−1 [−33.00, 19]"
+
+
 @pytest.mark.parametrize("name", list(TEXTS))
 def test_every_quoted_figure_is_in_a_readme_table(name: str):
     assert len(TABLES) > 100
