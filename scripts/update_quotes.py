@@ -9,9 +9,10 @@ One that no current table has is found among OLD's tables (as rounded in
 the quote, either sign); the same cell of the current README (same table,
 same row by its label cells without seed counts, same column, same place in
 the cell) gives its new figure, written with the quote's decimals (or the
-cell's, if fewer: "5.12" becoming "−33", not "−33.00"), sign and minus sign.  Prints each change and each quote it cannot place.  The words
-around a figure are not touched: read each change, since a CI that now
-excludes zero may need "no different" to become "earlier".
+cell's, if fewer: "5.12" becoming "−33", not "−33.00"), sign and minus
+sign.  Prints each change and each quote it cannot place.  The words around
+a figure are not touched: read each change, since a CI that now excludes
+zero may need "no different" to become "earlier".
 """
 
 from __future__ import annotations
