@@ -8,11 +8,12 @@ A quote is a "d [low, high]" in the README's text or a notebook's markdown.
 One that no current table has is found among OLD's tables (as rounded in
 the quote, either sign); the same cell of the current README (same table,
 same row by its label cells without seed counts, same column, same place in
-the cell) gives its new figure, written with the quote's decimals (or the
-cell's, if fewer: "5.12" becoming "−33", not "−33.00"), sign and minus
-sign.  Prints each change and each quote it cannot place.  The words around
-a figure are not touched: read each change, since a CI that now excludes
-zero may need "no different" to become "earlier".
+the cell) gives its new figure: the cell's text as the table writes it,
+with the quote's sign and minus sign (a quoted "17 [5.12, 25]" whose cell
+became "0.557 [-33, 19]" is written "0.557 [−33, 19]", not rounded to the
+old quote's "1").  Prints each change and each quote it cannot place.  The
+words around a figure are not touched: read each change, since a CI that
+now excludes zero may need "no different" to become "earlier".
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ NUMBER = r"[−-]?\d[\d.]*"
 FIGURE = re.compile(rf"({NUMBER})\s+\[({NUMBER}),\s+({NUMBER})\](?!\s+at \d+ seeds)")
 """A quoted figure, "d [low, high]", unless it says when it was ("… at 10 seeds")."""
 
-Figure = tuple[float, float, float]
+Figure = tuple[str, str, str]
+"""A figure as its table writes it: ("-754", "-1065", "12")."""
 
 
 def number(text: str) -> float:
@@ -42,15 +44,22 @@ def rounded_as(value: float, quoted: str) -> bool:
     return abs(value - number(quoted)) <= 0.5001 * 10 ** -decimals(quoted)
 
 
+def minus(text: str) -> str:
+    """`text`'s number negated, as written: "-33" for "33", "0" for "0"."""
+    if number(text) == 0:
+        return text
+    return text[1:] if text[0] in "-−" else "-" + text
+
+
 def negated(t: Figure) -> Figure:
     """The figure of b − a for a − b's: "1988 [1484, 2423] earlier" for −1988 …"""
-    return (-t[0], -t[2], -t[1])
+    return (minus(t[0]), minus(t[2]), minus(t[1]))
 
 
 def quotes(figure: Figure, quote: tuple[str, str, str]) -> int:
     """1 if `quote` is `figure` as rounded, −1 if it is its negation, else 0."""
     for sign, value in ((1, figure), (-1, negated(figure))):
-        if all(rounded_as(v, q) for v, q in zip(value, quote, strict=True)):
+        if all(rounded_as(number(v), q) for v, q in zip(value, quote, strict=True)):
             return sign
     return 0
 
@@ -69,8 +78,7 @@ def table_cells(text: str) -> dict[tuple, Figure]:
         for column, cell in enumerate(row):
             for k, m in enumerate(FIGURE.finditer(cell)):
                 before = cell[: m.start()].split(";")[-1].strip()  # "a vs b, figure:"
-                figure = tuple(number(s) for s in m.groups())
-                cells[heading, label, column, before or k] = figure
+                cells[heading, label, column, before or k] = m.groups()
     return cells
 
 
@@ -115,14 +123,11 @@ def update(text: str, old: dict, new: dict, where: str) -> str:
             continue
         key, sign = hit
         value = new[key] if sign == 1 else negated(new[key])
-        minus = "-" if "-" in m.group(0) else "−"  # the quote's own minus sign
+        dash = "-" if "-" in m.group(0) else "−"  # the quote's own minus sign
         raw = out = m.group(0)
         for i in (3, 2, 1):  # from the right, so the spans stay valid
             a, b = m.start(i) - m.start(), m.end(i) - m.start()
-            v = value[i - 1]
-            places = min(decimals(m.group(i)), decimals(f"{v:g}"))
-            text_i = f"{v:.{places}f}".replace("-", minus)
-            out = out[:a] + text_i + out[b:]
+            out = out[:a] + value[i - 1].replace("-", dash) + out[b:]
         pieces += [text[last : m.start()], out]
         last = m.end()
         print(f"{where}: {raw!r} -> {out!r}  [{key[1]}, column {key[2]}]")

@@ -45,7 +45,7 @@ TEXTS = {"README.md": README} | {
 
 
 def test_a_quote_is_found_rounded_negated_wrapped_or_dated():
-    tables = [(-1988.0, -2423.0, -1484.0), (0.827, 0.571, 1.09)]
+    tables = [("-1988", "-2423", "-1484"), ("0.827", "0.571", "1.09")]
     assert quotes.stale("1988 [1484, 2423] earlier; 0.83 [0.57, 1.09]", tables) == []
     assert quotes.stale("by 1988\n  [1484, 2500]", tables) == ["1988\n  [1484, 2500]"]
     assert quotes.stale("−1713 [−2417, −888] at 10 seeds", tables) == []
@@ -60,12 +60,13 @@ def test_update_writes_the_cells_new_figure_as_the_quote_wrote_the_old():
     assert out == "converges 754 [−12,\n  1065] later; 9.9 [1, 2]"  # 9.9: not placed
 
 
-def test_update_rounds_a_figure_no_finer_than_its_new_cell():
-    old = "**t**\n\n| q | a (10) | x |\n| --- | --- | --- |\n| lr | f (10) | 15 [5.12, 25] |\n"
-    new = old.replace("(10)", "(20)").replace("15 [5.12, 25]", "-0.876 [-33, 19]")
-    text = "collects more (15 [5.12, 25])"
+def test_update_writes_the_new_cell_as_the_table_does():
+    old = "**t**\n\n| q | a (10) | x |\n| --- | --- | --- |\n| lr | f (10) | 17 [5.12, 25] |\n"
+    new = old.replace("(10)", "(20)").replace("17 [5.12, 25]", "0.557 [-33, 19]")
+    text = "collects more (17 [5.1, 25]); less by −17 [−25, −5.1]"
     out = quotes.update(text, quotes.table_cells(old), quotes.table_cells(new), "t")
-    assert out == "collects more (−1 [−33, 19])"  # not "−1 [−33.00, 19]"
+    # not "1 [−33, 19]" (the old quote's rounding) nor "−33.00" (its decimals)
+    assert out == "collects more (0.557 [−33, 19]); less by −0.557 [−19, 33]"
 
 
 @pytest.mark.parametrize("name", list(TEXTS))
