@@ -78,8 +78,9 @@ def test_every_quoted_figure_is_in_a_readme_table(name: str):
 
 def test_the_quoted_count_of_finished_confound_runs_is_the_committed_one():
     runs = len(list((ROOT / "data" / "robot_cell_confounds" / "runs").glob("*.json")))
+    counted = r"(\d+) of 750|[Aa]ll (750) runs"  # "660 of 750 runs", "All 750 runs"
     quoted = {
-        name: [int(n) for n in re.findall(r"(\d+) of 750", " ".join(text.split()))]
+        name: [int(a or b) for a, b in re.findall(counted, " ".join(text.split()))]
         for name, text in TEXTS.items()
     }
     assert quoted["README.md"] and quoted["07_network_size.ipynb"]
